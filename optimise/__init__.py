@@ -1,0 +1,1 @@
+"""Gradient-based parameter selection for diffveh (optax)."""
