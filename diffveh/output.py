@@ -15,6 +15,12 @@ import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def _link_new(tmp: Path, target: Path) -> Path:
     """Hard-link ``tmp`` to ``target`` or the first free ``target-N``; return the name used."""
     stem, suffix = target.stem, target.suffix
@@ -46,6 +52,7 @@ def write_new_bytes(path: str | os.PathLike, data: bytes, *, exact: bool = False
     fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     tmp = Path(tmp_name)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()

@@ -83,3 +83,14 @@ def test_write_new_refuses_exact_overwrite(tmp_path):
     assert json.loads(p.read_text()) == {"a": 1}
     assert output.write_new_json(p, {"a": 3}) == tmp_path / "a-1.json"
     assert not [q for q in tmp_path.iterdir() if q.name.startswith(".")]  # no temp files left
+
+
+def test_outputs_get_ordinary_permissions(tmp_path):
+    import os
+    import stat
+
+    p = output.write_new_text(tmp_path / "a.txt", "x")
+    mode = stat.S_IMODE(p.stat().st_mode)
+    mask = os.umask(0)
+    os.umask(mask)
+    assert mode == 0o666 & ~mask
