@@ -1,0 +1,221 @@
+"""Documented default vehicles assembled from ``shared/params-source/`` (SPEC section 9).
+
+Three presets that differ *only* in the front share of the total roll stiffness (the thesis's
+handling-balance knob, SPEC section 3):
+
+=============  ==============  ===================================================
+name           roll front      character on the 100 m constant-radius test
+=============  ==============  ===================================================
+``default``    0.55            mild understeer (near neutral at low a_y)
+``understeer`` 0.75            understeer, strongly so towards the limit
+``oversteer``  0.28            oversteer at the limit
+=============  ==============  ===================================================
+
+Provenance of the default passenger car (every value that has no source is marked *typical*):
+
+* Chassis, suspension and wheels: CommonRoad vehicle 2 (BMW 320i), file
+  ``CommonRoad-vehicle-models/commonroad_parameters_vehicle1-3_SI.json`` (BSD-3-Clause, TUM
+  Cyber-Physical Systems; values in SI as converted by that repository):
+  ``m`` = 1093.295 kg (total mass), ``I_Phi_s`` = 207.27 kg m^2 (sprung roll inertia, used as
+  the body's), ``I_y_s`` = 1565.82 kg m^2 (sprung pitch inertia), ``I_z`` = 1791.60 kg m^2,
+  ``a`` = 1.1562 m, ``b`` = 1.4227 m, ``T_f`` = 1.38684 m, ``T_r`` = 1.36398 m,
+  ``h_cg`` = 0.57487 m, ``K_sf`` = 24453.1 N/m, ``K_sr`` = 19635.5 N/m (corner springs),
+  ``K_sdf`` = 1786.2 N s/m, ``K_sdr`` = 1649.1 N s/m (corner dampers), ``R_w`` = 0.344 m,
+  ``I_y_w`` = 1.7 kg m^2 (wheel spin inertia).
+* Roll-centre heights: CommonRoad gives none (``h_raf = h_rar = 0``). *Typical* values for a
+  passenger car with strut / double-wishbone front and multi-link rear: 0.08 m front, 0.12 m
+  rear (rear above front: the usual forward-down inclined roll axis).
+* Total roll stiffness: *chosen* 100 000 N m/rad, i.e. a roll gradient of
+  ``m (h_cg - h_r) / K`` = 2.93 deg/g, typical of a sporty saloon. The springs alone give
+  23 516 N m/rad front and 18 265 N m/rad rear, so with non-negative anti-roll bars (given as
+  axle roll stiffness in N m/rad) the front share can be set anywhere in 0.235 .. 0.817.
+* Engine: Chrono sedan ``projectchrono-chrono/data/vehicle/sedan/powertrain/
+  Sedan_EngineSimpleMap.json`` (BSD-3-Clause), "Map Full Throttle" from 1000 to 6500 rpm
+  (the -10 rpm point is dropped; below 1000 rpm the clutch slips, ``engine_min_speed``).
+  Shift speed 6000 rpm: *chosen* near the map's power peak (185 kW at 5500-6000 rpm); the
+  Chrono automatic shifts earlier (4000-4500 rpm), for economy.
+* Gearbox: Chrono ``Sedan_AutomaticTransmissionSimpleMap.json`` forward ratios 0.265, 0.489,
+  0.784, 1.063, 1.276, 1.499 and ``Sedan_Driveline2WD.json`` conical gear 0.2, both given by
+  Chrono as output / input speed; here inverted to engine / output: 3.774, 2.045, 1.276,
+  0.941, 0.784, 0.667 and final drive 5.0. Driven axle: rear (Chrono driveline on suspension
+  index 1, the rear axle; the BMW 320i is also rear-wheel drive).
+* Driveline efficiency 0.90: *typical* (no source).
+* Brakes: Chrono ``Sedan_BrakeSimple.json`` allows 2000 N m per wheel. Total maximum
+  5000 N m (*chosen*: 1.35 g of brake force at R_w = 0.344 m; with the bias below a front wheel
+  gets 1925 N m, within Chrono's 2000 N m). Front bias 0.77: the ideal (equal-utilisation)
+  front share at 1 g deceleration for this car, ``(b + h_cg) / L`` = 0.773, so the rear axle
+  does not lock first below about 1 g. (TUM's passenger car uses 0.6, for a lower mass
+  centre; with this car's high h_cg that would lock the rear first above ~0.2 g.)
+* Drag area C_d A = 0.63 m^2 (*typical* saloon: C_d 0.29, A 2.18 m^2); air density
+  1.2 kg/m^3 (ISA near 20 degC); rolling resistance 0.010 (*typical* car tyre on asphalt).
+* Steering range 25 deg road-wheel angle: Chrono ``Sedan_Vehicle.json``
+  "Maximum Steering Angle (deg)".
+* Tyre: Pacejka '89 set S1 (Genta, p. 63; SPEC section 4) at all four wheels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+
+from diffveh.tire import load_tire_set
+from diffveh.vehicle import VehicleParams, with_roll_front_share
+
+__all__ = [
+    "DEFAULT_ROLL_FRONT_SHARE",
+    "OVERSTEER_ROLL_FRONT_SHARE",
+    "PRESETS",
+    "TOTAL_ROLL_STIFFNESS_NM_PER_RAD",
+    "UNDERSTEER_ROLL_FRONT_SHARE",
+    "default_car",
+    "get_preset",
+    "oversteer_car",
+    "preset_names",
+    "understeer_car",
+]
+
+_RPM = 2.0 * math.pi / 60.0
+
+TOTAL_ROLL_STIFFNESS_NM_PER_RAD = 100_000.0
+"""Total roll stiffness of the presets [N m/rad] (chosen; see the module docstring)."""
+DEFAULT_ROLL_FRONT_SHARE = 0.55
+UNDERSTEER_ROLL_FRONT_SHARE = 0.75
+OVERSTEER_ROLL_FRONT_SHARE = 0.28
+
+# Chrono sedan full-throttle map (rpm, N m), Sedan_EngineSimpleMap.json, from 1000 rpm.
+_ENGINE_MAP_RPM_NM = (
+    (1000, 236.8),
+    (1200, 296.0),
+    (1400, 338.3),
+    (1500, 355.2),
+    (1600, 370.0),
+    (2000, 370.0),
+    (2500, 370.0),
+    (3000, 370.0),
+    (3500, 370.0),
+    (4000, 370.0),
+    (4500, 370.0),
+    (4600, 369.3),
+    (4800, 364.0),
+    (5000, 353.3),
+    (5200, 339.7),
+    (5500, 321.2),
+    (5700, 309.9),
+    (6000, 294.4),
+    (6200, 280.4),
+    (6500, 244.6),
+)
+# Chrono sedan ratios (output / input) -> engine / output.
+_CHRONO_GEARS = (0.265, 0.489, 0.784, 1.063, 1.276, 1.499)
+_CHRONO_CONICAL_GEAR = 0.2
+
+
+def _base_car(front_share: float) -> VehicleParams:
+    """The default passenger car (module docstring) at a given front roll-stiffness share."""
+    k_f, k_r = 24453.137879749014, 19635.504745231297  # CommonRoad K_sf, K_sr [N/m]
+    t_f, t_r = 1.38684, 1.36398  # CommonRoad T_f, T_r [m]
+    spring_roll_f = 0.5 * k_f * t_f**2
+    spring_roll_r = 0.5 * k_r * t_r**2
+    # Start from an even split of the bars; with_roll_front_share sets the requested share.
+    arb_total = TOTAL_ROLL_STIFFNESS_NM_PER_RAD - spring_roll_f - spring_roll_r
+
+    def f(x):  # strongly typed float leaves (float64 under x64)
+        return jnp.asarray(x, dtype=float)
+
+    params = VehicleParams(
+        mass=f(1093.2952334674046),  # CommonRoad m [kg]
+        i_xx=f(207.26524557936952),  # CommonRoad I_Phi_s [kg m^2]
+        i_yy=f(1565.8178787125541),  # CommonRoad I_y_s [kg m^2]
+        i_zz=f(1791.5995300122856),  # CommonRoad I_z [kg m^2]
+        a=f(1.1561957064),  # CommonRoad a [m]
+        b=f(1.4227170936),  # CommonRoad b [m]
+        track_front=f(t_f),
+        track_rear=f(t_r),
+        h_cg=f(0.5748689544),  # CommonRoad h_cg [m]
+        h_rc_front=f(0.08),  # typical [m]
+        h_rc_rear=f(0.12),  # typical [m]
+        k_spring_front=f(k_f),
+        k_spring_rear=f(k_r),
+        c_damper_front=f(1786.2441002440723),  # CommonRoad K_sdf [N s/m]
+        c_damper_rear=f(1649.0833034887382),  # CommonRoad K_sdr [N s/m]
+        k_arb_front=f(0.5 * arb_total),
+        k_arb_rear=f(0.5 * arb_total),
+        wheel_radius=f(0.344),  # CommonRoad R_w [m]
+        wheel_inertia=f(1.7),  # CommonRoad I_y_w [kg m^2]
+        tire=load_tire_set("S1"),
+        engine_speeds=f([rpm * _RPM for rpm, _ in _ENGINE_MAP_RPM_NM]),
+        engine_torques=f([nm for _, nm in _ENGINE_MAP_RPM_NM]),
+        engine_min_speed=f(1000.0 * _RPM),
+        shift_speed=f(6000.0 * _RPM),
+        gear_ratios=f([1.0 / g for g in _CHRONO_GEARS]),
+        final_drive=f(1.0 / _CHRONO_CONICAL_GEAR),
+        driveline_efficiency=f(0.90),  # typical
+        drive_front_share=f(0.0),  # rear-wheel drive (Chrono sedan driveline)
+        brake_torque_max=f(5000.0),  # chosen, see docstring [N m]
+        brake_bias_front=f(0.77),  # ideal at 1 g for this car
+        drag_area=f(0.63),  # typical [m^2]
+        air_density=f(1.2),  # [kg/m^3]
+        rolling_resistance=f(0.010),  # typical
+        max_steer=f(math.radians(25.0)),  # Chrono sedan maximum steering angle
+    )
+    return with_roll_front_share(params, front_share)
+
+
+def default_car() -> VehicleParams:
+    """The default passenger car (BMW 320i chassis from CommonRoad, Chrono sedan powertrain,
+    tyre S1), front roll-stiffness share 0.55. Provenance of every value: module docstring.
+
+    Example:
+        >>> p = default_car()
+        >>> round(float(p.mass), 1)
+        1093.3
+    """
+    return _base_car(DEFAULT_ROLL_FRONT_SHARE)
+
+
+def understeer_car() -> VehicleParams:
+    """:func:`default_car` with the front roll-stiffness share raised to 0.75 (understeer).
+
+    Example:
+        >>> p = understeer_car()
+    """
+    return _base_car(UNDERSTEER_ROLL_FRONT_SHARE)
+
+
+def oversteer_car() -> VehicleParams:
+    """:func:`default_car` with the front roll-stiffness share lowered to 0.28 (oversteer at
+    the limit).
+
+    Example:
+        >>> p = oversteer_car()
+    """
+    return _base_car(OVERSTEER_ROLL_FRONT_SHARE)
+
+
+PRESETS = {
+    "default": default_car,
+    "understeer": understeer_car,
+    "oversteer": oversteer_car,
+}
+"""Named presets: name -> function returning :class:`~diffveh.vehicle.VehicleParams`."""
+
+
+def preset_names() -> list[str]:
+    """Names accepted by :func:`get_preset`."""
+    return list(PRESETS)
+
+
+def get_preset(name: str) -> VehicleParams:
+    """A named preset (case-insensitive).
+
+    Raises:
+        ValueError: unknown name; the message lists the presets.
+
+    Example:
+        >>> p = get_preset("understeer")
+    """
+    key = str(name).strip().lower()
+    if key not in PRESETS:
+        raise ValueError(f"unknown vehicle preset {name!r}; available: {', '.join(PRESETS)}")
+    return PRESETS[key]()
