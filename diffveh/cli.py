@@ -95,6 +95,109 @@ def cmd_track_plot(args) -> int:
     return 0
 
 
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def load_car(args):
+    """The vehicle of ``--vehicle`` (preset or TOML), with ``--roll-front-share`` applied."""
+    from diffveh import params_io, vehicle
+
+    car = params_io.get_vehicle(args.vehicle)
+    if args.roll_front_share is not None:
+        car = vehicle.with_roll_front_share(car, args.roll_front_share)
+    return car
+
+
+def cmd_lap(args) -> int:
+    import time
+    from pathlib import Path
+
+    import jax
+
+    from diffveh import driver, report, simulate, vehicle
+    from diffveh import speed_profile as sp
+    from diffveh.output import save_figure, write_new_json, write_new_text
+
+    car = load_car(args)
+    if not args.driver_skill > 0:
+        raise UserError(f"--driver-skill {args.driver_skill}: expected a positive multiplier")
+    drv = driver.validate(driver.make_driver(car, skill=args.driver_skill))
+    limits = _speed_limits(args)
+    if not (args.dt > 0 and args.dt <= 0.01):
+        raise UserError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
+    if not 1 <= args.jacking_iterations <= 50:
+        raise UserError(f"--jacking-iterations {args.jacking_iterations}: expected 1..50")
+    cfg = simulate.SimConfig(
+        dt=args.dt,
+        method=args.method,
+        vehicle=vehicle.VehicleConfig(n_jacking_iter=args.jacking_iterations),
+    )
+    track, raw = track_io.load_track(args.track)
+    n_steps = simulate.n_steps_for(track, cfg, limits)
+    v_ref = sp.speed_profile(track, limits)
+    _progress(
+        f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of {args.dt * 1e3:g} ms "
+        f"({args.method}); compiling..."
+    )
+    t0 = time.perf_counter()
+    compiled = simulate._simulate_jit.lower(car, drv, track, limits, cfg, n_steps).compile()
+    compile_s = time.perf_counter() - t0
+    _progress(f"compiled in {compile_s:.1f} s; simulating...")
+    t0 = time.perf_counter()
+    res = jax.block_until_ready(compiled(car, drv, track, limits))
+    run_s = time.perf_counter() - t0
+    _progress(f"simulated in {run_s:.2f} s")
+    summary = {
+        "track": raw.name,
+        "length_m": round(float(track.length), 2),
+        "vehicle": str(args.vehicle),
+        "driver_skill": args.driver_skill,
+        "roll_front_share": round(float(vehicle_share(car)), 4),
+        **report.lap_summary(res),
+        "profile_lap_time_s": round(float(sp.profile_lap_time(track, v_ref)), 4),
+        "dt_s": args.dt,
+        "method": args.method,
+        "compile_s": round(compile_s, 3),
+        "run_s": round(run_s, 4),
+    }
+    if args.out:
+        out = Path(args.out)
+        summary["json_file"] = str(write_new_json(out / "lap.json", summary))
+        summary["csv_file"] = str(write_new_text(out / "lap.csv", report.histories_csv(res)))
+    if args.plot:
+        from diffveh import plot_lap
+
+        title = f"{raw.name}, {args.vehicle}, skill {args.driver_skill:g}"
+        summary["plot_file"] = str(save_figure(plot_lap.lap_figure(res, track, title), args.plot))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        status = "completed" if summary["completed"] else "NOT completed"
+        print(
+            f"{raw.name}: lap {summary['lap_time_s']} s ({status}; reference profile "
+            f"{summary['profile_lap_time_s']} s), RMS offset {summary['rms_offset_m']:.3f} m, "
+            f"peak {summary['max_abs_offset_m']:.3f} m, off track: {summary['off_track']}, "
+            f"spun: {summary['spun']}"
+        )
+        for key in ("json_file", "csv_file", "plot_file"):
+            if key in summary:
+                print(f"wrote {summary[key]}")
+    return 0
+
+
+def vehicle_share(car):
+    from diffveh import vehicle
+
+    return vehicle.roll_front_share(car)
+
+
+def _add_car_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--vehicle", default="default", help="preset name or TOML file")
+    p.add_argument("--driver-skill", type=float, default=1.0, help="internal-model multiplier")
+    p.add_argument("--roll-front-share", type=float, default=None, help="front roll share")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="diffveh", description="Differentiable vehicle-handling lap simulator (JAX)."
@@ -112,6 +215,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--smoothing-wavelength", type=float, default=15.0, help="[m] smoothing cut-off")
     _add_speed_limit_args(p)
     p.set_defaults(func=cmd_track_plot)
+
+    p = sub.add_parser("lap", help="simulate one lap with the driver model")
+    p.add_argument("--track", required=True, help="shipped track name or CSV path")
+    _add_car_args(p)
+    p.add_argument("--dt", type=float, default=2e-3, help="[s] time step")
+    p.add_argument("--method", default="euler", choices=["euler", "heun", "rk4"])
+    p.add_argument(
+        "--jacking-iterations",
+        type=int,
+        default=10,
+        help="normal-load / jacking fixed-point passes (SPEC: 10; 4 is 2x faster, same lap)",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--plot", help="figure file (.png/.pdf/.svg)")
+    p.add_argument("--out", help="folder for lap.json and lap.csv (new files)")
+    _add_speed_limit_args(p)
+    p.set_defaults(func=cmd_lap)
 
     for register in _extra_commands():
         register(sub)
@@ -132,6 +252,15 @@ def _extra_commands():
 
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
+    import os
+
+    # SPEC sec. 10: XLA's CPU backend runs small scan bodies through a slow path; this flag
+    # (3-8x faster laps) may be set by an entry point, never by the library. It only takes
+    # effect if no JAX computation has run yet in this process.
+    os.environ.setdefault(
+        "XLA_FLAGS",
+        "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000",
+    )
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -183,8 +183,11 @@ def _catmull_rom(values, u):
     )
 
 
-def _periodic_interp(values, period, q):
-    """Interpolate periodic samples ``values`` (uniform on [0, period)) at positions q."""
+def periodic_interp(values, period, q):
+    """Interpolate periodic samples ``values`` (uniform on [0, period)) at positions q.
+
+    Periodic Catmull-Rom cubic: C1, exact at the samples, differentiable in q and values.
+    """
     m = values.shape[0]
     u = jnp.mod(q, period) * (m / period)
     return _catmull_rom(values, u)
@@ -211,12 +214,12 @@ def interpolate(track: Track, s) -> TrackPoint:
     trend = track.turning / L
     periodic = track.heading - trend * track.s
     return TrackPoint(
-        x=_periodic_interp(track.x, L, s),
-        y=_periodic_interp(track.y, L, s),
-        heading=_periodic_interp(periodic, L, s) + trend * s,
-        curvature=_periodic_interp(track.curvature, L, s),
-        w_left=_periodic_interp(track.w_left, L, s),
-        w_right=_periodic_interp(track.w_right, L, s),
+        x=periodic_interp(track.x, L, s),
+        y=periodic_interp(track.y, L, s),
+        heading=periodic_interp(periodic, L, s) + trend * s,
+        curvature=periodic_interp(track.curvature, L, s),
+        w_left=periodic_interp(track.w_left, L, s),
+        w_right=periodic_interp(track.w_right, L, s),
     )
 
 
@@ -387,7 +390,7 @@ def _process(xy, w_right, w_left, *, m, oversample, wavelength, correct_widths):
     head_periodic = heading - trend * sigma
 
     def at(values):
-        return _periodic_interp(values, period, sigma_out)
+        return periodic_interp(values, period, sigma_out)
 
     return Track(
         s=s_out,

@@ -1,0 +1,77 @@
+"""Turning lap results into plain data: summary dictionaries and CSV time histories."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+from diffveh.simulate import LapResult
+
+#: Time-history columns written by :func:`histories_csv`: (column, attribute, scale).
+CSV_COLUMNS = [
+    ("t_s", "t", 1.0),
+    ("s_m", "s", 1.0),
+    ("x_m", "x", 1.0),
+    ("y_m", "y", 1.0),
+    ("offset_m", "offset", 1.0),
+    ("heading_error_rad", "heading_error", 1.0),
+    ("steer_rad", "steer", 1.0),
+    ("pedal", "pedal", 1.0),
+    ("speed_mps", "speed", 1.0),
+    ("v_target_mps", "v_target", 1.0),
+    ("lateral_velocity_mps", "lateral_velocity", 1.0),
+    ("lateral_acceleration_mps2", "lateral_acceleration", 1.0),
+    ("yaw_rate_radps", "yaw_rate", 1.0),
+    ("roll_rad", "roll", 1.0),
+    ("pitch_rad", "pitch", 1.0),
+    ("gear", "gear", 1.0),
+    ("off_track", "off_track_flag", 1.0),
+]
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+def _num(x, digits=6):
+    v = float(x)
+    return None if not math.isfinite(v) else round(v, digits)
+
+
+def lap_summary(res: LapResult, index=None) -> dict:
+    """The lap's summary as JSON-ready values (``index`` picks one lap of a batch)."""
+
+    def get(name):
+        v = np.asarray(getattr(res, name))
+        return v if index is None else v[index]
+
+    return {
+        "lap_time_s": _num(get("lap_time"), 4),
+        "completed": bool(get("completed")),
+        "off_track": bool(get("off_track")),
+        "off_track_at_m": _num(get("off_track_s"), 2),
+        "spun": bool(get("spun")),
+        "non_finite": bool(get("non_finite")),
+        "rms_offset_m": _num(get("rms_offset"), 5),
+        "max_abs_offset_m": _num(get("max_abs_offset"), 5),
+        "max_lateral_acceleration_mps2": _num(get("max_lateral_acceleration"), 4),
+        "max_tyre_utilisation": _num(get("max_utilisation"), 5),
+        "max_excess_offset_m": _num(get("max_excess_offset"), 4),
+        "distance_m": _num(get("distance"), 2),
+    }
+
+
+def histories_csv(res: LapResult) -> str:
+    """The recorded time histories (active part of the lap) as CSV text with SI headers."""
+    act = np.asarray(res.active)
+    cols, names = [], []
+    for col, attr, scale in CSV_COLUMNS:
+        cols.append(np.asarray(getattr(res, attr))[act].astype(float) * scale)
+        names.append(col)
+    for attr, unit in (("fz", "n"), ("utilisation", "")):
+        vals = np.asarray(getattr(res, attr))[act]
+        for k, w in enumerate(WHEELS):
+            cols.append(vals[:, k].astype(float))
+            names.append(f"{attr}_{w}" + (f"_{unit}" if unit else ""))
+    buf = io.StringIO()
+    np.savetxt(buf, np.stack(cols, axis=1), delimiter=",", header=",".join(names), fmt="%.6g")
+    return buf.getvalue()

@@ -1,0 +1,49 @@
+"""Rerun the thesis's cases 1-4 on the thesis course; write the comparison figures and table.
+
+    python scripts/thesis_cases.py --out cases/
+
+Writes one PNG per case and signal (lateral offset, steer, lateral velocity, lateral
+acceleration, yaw rate, tyre utilisation), ``table.md`` and ``table.json`` (new files only).
+Sets the XLA CPU flag of SPEC sec. 10 for speed (a script may; the library never does).
+"""
+
+import os
+
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
+)
+
+import argparse
+import time
+from pathlib import Path
+
+import jax
+import matplotlib.pyplot as plt
+
+from diffveh import experiments
+from diffveh.output import save_figure, write_new_json, write_new_text
+
+
+def main():
+    jax.config.update("jax_enable_x64", True)
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default="cases")
+    ap.add_argument("--track", default="windsor_f463")
+    args = ap.parse_args()
+    out = Path(args.out)
+    t0 = time.time()
+    results, _ = experiments.run_cases(args.track)
+    print(f"6 laps in {time.time() - t0:.1f} s (including one compilation)")
+    rows = experiments.case_table(results)
+    md = experiments.markdown_table(rows)
+    print(md)
+    print("wrote", write_new_text(out / "table.md", md))
+    print("wrote", write_new_json(out / "table.json", rows))
+    for stem, fig in experiments.case_figures(results):
+        save_figure(fig, out / f"{stem}.png")
+        plt.close(fig)
+    print(f"wrote {4 * 6} figures to {out}/")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""Tune the driver's lateral gains the way the thesis did: one-at-a-time sweeps of xi, omega and
+K_p around a base point, each judged by the lateral offset over a lap of the thesis course.
+
+Each sweep is one batched (``vmap``) lap computation. Prints a table and writes a figure of
+RMS and peak |offset| against each gain.
+
+    python scripts/tune_driver.py --out tuning.png [--track windsor_f463] [--vehicle understeer]
+
+It sets the XLA CPU flag of SPEC sec. 10 for speed (a script may; the library never does).
+"""
+
+import os
+
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
+)
+
+import argparse
+import time
+
+import jax
+import jax.numpy as jnp
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from diffveh import driver as drv
+from diffveh import presets, simulate, track_io
+from diffveh import speed_profile as sp
+from diffveh.output import save_figure
+
+SWEEPS = {
+    "xi": [0.4, 0.6, 0.8, 1.0, 1.3, 1.6, 2.0],
+    "omega": [0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+    "kp": [0.0, 1.0, 2.0, 4.0, 6.0, 10.0, 15.0],
+}
+
+
+def main():
+    jax.config.update("jax_enable_x64", True)
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--track", default="windsor_f463")
+    ap.add_argument("--vehicle", default="understeer")
+    ap.add_argument("--skill", type=float, default=1.0)
+    ap.add_argument("--out", default="tuning.png")
+    ap.add_argument("--base", default="", help="base gains, e.g. xi=1,omega=2,kp=2")
+    args = ap.parse_args()
+
+    car = presets.get_preset(args.vehicle)
+    trk, _ = track_io.load_track(args.track)
+    limits = sp.SpeedProfileParams()
+    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    n = simulate.n_steps_for(trk, cfg, limits)
+    base = dict(drv.DEFAULT_GAINS)
+    for item in filter(None, args.base.split(",")):
+        k, v = item.split("=")
+        base[k] = float(v)
+    print(f"base gains {base}; {args.vehicle} on {args.track}, skill {args.skill}")
+
+    run = jax.jit(
+        jax.vmap(
+            lambda d: simulate._simulate_jit(car, d, trk, limits, cfg, n),
+        )
+    )
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
+    for ax, (name, values) in zip(axes, SWEEPS.items(), strict=True):
+        gains = {k: jnp.full(len(values), v) for k, v in base.items()}
+        gains[name] = jnp.asarray(values)
+        drivers = jax.vmap(lambda g: drv.make_driver(car, skill=args.skill, **g))(gains)
+        t0 = time.time()
+        res = run(drivers)
+        jax.block_until_ready(res.lap_time)
+        print(f"\nsweep {name} ({len(values)} laps batched, {time.time() - t0:.1f} s)")
+        print(f"{name:>6} {'rms|n| [m]':>10} {'max|n| [m]':>10} {'lap [s]':>8} {'done':>5}")
+        for i, v in enumerate(values):
+            print(
+                f"{v:>6.2f} {float(res.rms_offset[i]):>10.3f} {float(res.max_abs_offset[i]):>10.3f}"
+                f" {float(res.lap_time[i]):>8.2f} {bool(res.completed[i])!s:>5}"
+            )
+        ok = np.asarray(res.completed)
+        ax.plot(values, res.rms_offset, "o-", label="RMS |offset|")
+        ax.plot(values, res.max_abs_offset, "s--", label="peak |offset|")
+        ax.plot(np.asarray(values)[~ok], np.asarray(res.max_abs_offset)[~ok], "rx", ms=10)
+        ax.axvline(base[name], color="0.5", lw=0.8)
+        ax.set_xlabel(name)
+        ax.set_ylabel("offset [m]")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        ax.set_title(f"sweep of {name} (others at base)")
+    axes[0].legend()
+    fig.suptitle(f"Driver gain sweeps: {args.vehicle} car, {args.track}, skill {args.skill}")
+    print("\nwrote", save_figure(fig, args.out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,208 @@
+"""Lap simulation: tracking, failure flags, lap time, the no-recompile guarantee."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from diffveh import driver as drv
+from diffveh import presets, simulate, track_io
+from diffveh import speed_profile as sp
+from diffveh import track as T
+
+FAST = simulate.SimConfig(dt=2e-3, method="euler", record_every=10)
+
+
+@pytest.fixture(scope="module")
+def car():
+    return presets.get_preset("understeer")
+
+
+def _ring(radius, width=4.0, n=None):
+    n = n or int(2 * math.pi * radius / 2.0)
+    xy = T.circle_points(radius, n)
+    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+
+
+def _stadium(straight=300.0, radius=60.0, width=4.0):
+    """Two straights joined by half circles, ~1 m spacing, counter-clockwise."""
+    pts = []
+    for x in np.arange(0.0, straight, 2.0):
+        pts.append((x, -radius))
+    for a in np.arange(-math.pi / 2, math.pi / 2, 2.0 / radius):
+        pts.append((straight + radius * math.cos(a), radius * math.sin(a)))
+    for x in np.arange(straight, 0.0, -2.0):
+        pts.append((x, radius))
+    for a in np.arange(math.pi / 2, 3 * math.pi / 2, 2.0 / radius):
+        pts.append((radius * math.cos(a), radius * math.sin(a)))
+    xy = np.array(pts)
+    n = len(xy)
+    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+
+
+@pytest.fixture(scope="module")
+def stadium():
+    return _stadium()
+
+
+@pytest.fixture(scope="module")
+def stadium_lap(car, stadium):
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    return simulate.simulate_lap(car, drv.make_driver(car), stadium, limits, FAST), limits
+
+
+def test_lap_on_stadium_completes_with_small_offsets(stadium_lap, stadium):
+    res, _ = stadium_lap
+    assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+    assert not bool(res.non_finite)
+    assert float(res.max_abs_offset) < 0.5
+    active = np.asarray(res.active)
+    s = np.asarray(res.s)[active] % float(stadium.length)
+    n = np.asarray(res.offset)[active]
+    # on the straights (well after the corner exits) the car holds the line closely
+    on_straight = (s > 150) & (s < 280)
+    assert np.max(np.abs(n[on_straight])) < 0.1
+    # in the 60 m arcs, steady cornering offset is small too
+    arc = (s > 330) & (s < 460)
+    assert np.max(np.abs(n[arc])) < 0.3
+
+
+def test_lap_time_not_below_reference_profile(stadium_lap, stadium):
+    res, limits = stadium_lap
+    t_profile = float(sp.profile_lap_time(stadium, sp.speed_profile(stadium, limits)))
+    assert float(res.lap_time) >= t_profile
+    assert float(res.lap_time) < 1.2 * t_profile
+
+
+def test_lap_time_is_the_interpolated_finish_crossing(stadium_lap, stadium):
+    res, _ = stadium_lap
+    act = np.asarray(res.active)
+    t_last = float(np.asarray(res.t)[act][-1])
+    s_last = float(np.asarray(res.s)[act][-1])
+    u_last = float(np.asarray(res.speed)[act][-1])
+    length = float(stadium.length)
+    assert s_last < length <= float(res.distance)
+    # the crossing lies within the last recorded chunk, where the car covers L - s at ~u
+    assert t_last < float(res.lap_time) <= t_last + FAST.record_every * FAST.dt + 1e-12
+    assert float(res.lap_time) == pytest.approx(t_last + (length - s_last) / u_last, abs=1e-3)
+
+
+def test_constant_radius_arc_tracked(car):
+    ring = _ring(80.0)
+    limits = sp.SpeedProfileParams(a_lat_max=5.0)
+    res = simulate.simulate_lap(car, drv.make_driver(car), ring, limits, FAST)
+    assert bool(res.completed)
+    act = np.asarray(res.active)
+    t = np.asarray(res.t)[act]
+    n = np.asarray(res.offset)[act]
+    settled = t > 5.0
+    assert np.max(np.abs(n[settled])) < 0.15
+    ay = np.asarray(res.lateral_acceleration)[act][settled]
+    u = np.asarray(res.speed)[act][settled]
+    # steady cornering: a_y = u^2 / R (R = 80 m plus the small offset)
+    np.testing.assert_allclose(ay, u**2 / (80.0 + n[settled]), rtol=0.01)
+    # the tanh speed law holds the target to within ~1 m/s (its steady-state error)
+    v_t = np.asarray(res.v_target)[act][settled]
+    assert np.all(np.abs(u - v_t) < 1.0)
+
+
+def test_car_forced_off_track_is_flagged_and_finite(car):
+    narrow = _ring(40.0, width=0.3)
+    blind = drv.make_driver(car, kp=0.0, omega=0.1, xi=0.2, skill=3.0)
+    res = simulate.simulate_lap(car, blind, narrow, sp.SpeedProfileParams(a_lat_max=6.0), FAST)
+    assert bool(res.off_track)
+    assert 0.0 <= float(res.off_track_s) < float(narrow.length)
+    assert float(res.max_excess_offset) > 0
+    assert np.all(np.isfinite(np.asarray(res.offset)))
+
+
+def test_car_driven_into_a_spin_is_flagged_and_finite(car):
+    ring = _ring(30.0, width=8.0)
+    crazy = sp.SpeedProfileParams(a_lat_max=25.0, v_max=40.0)  # far beyond the tyres
+    res = simulate.simulate_lap(car, drv.make_driver(car), ring, crazy, FAST)
+    assert bool(res.spun) or bool(res.off_track)
+    assert not bool(res.completed) or bool(res.off_track)
+    for name in ("offset", "speed", "yaw_rate", "lateral_acceleration"):
+        assert np.all(np.isfinite(np.asarray(getattr(res, name))))
+
+
+def test_second_call_with_other_parameters_does_not_recompile(car, stadium):
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    before = simulate._simulate_jit._cache_size()
+    simulate.simulate_lap(car, drv.make_driver(car, kp=2.5), stadium, limits, FAST)
+    mid = simulate._simulate_jit._cache_size()
+    other_car = presets.get_preset("oversteer")
+    simulate.simulate_lap(
+        other_car,
+        drv.make_driver(other_car, skill=1.5),
+        stadium,
+        sp.SpeedProfileParams(a_lat_max=7.0, v_max=28.0),
+        FAST,
+    )
+    assert simulate._simulate_jit._cache_size() == mid
+    assert mid <= before + 1  # at most the first compilation for this config
+
+
+def test_n_steps_is_static_and_rounded(stadium):
+    n = simulate.n_steps_for(stadium.length, FAST)
+    assert n % FAST.record_every == 0
+    assert n == simulate.n_steps_for(float(stadium.length) + 1.0, FAST)
+    lim = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    n1 = simulate.n_steps_for(stadium, FAST, lim)
+    t_ref = float(sp.profile_lap_time(stadium, sp.speed_profile(stadium, lim)))
+    assert n1 * FAST.dt >= 1.3 * t_ref + 20.0
+    assert n1 == simulate.n_steps_for(
+        stadium, FAST, sp.SpeedProfileParams(a_lat_max=6.05, v_max=30.0)
+    )
+
+
+def test_bad_config_rejected():
+    with pytest.raises(ValueError, match="dt"):
+        simulate.SimConfig(dt=-1.0)
+    with pytest.raises(ValueError, match="integrator"):
+        simulate.SimConfig(method="leapfrog")
+
+
+@pytest.mark.slow
+def test_thesis_course_completed_and_dt_converged(car):
+    trk, _ = track_io.load_track("windsor_f463")
+    d = drv.make_driver(car)
+    r2 = simulate.simulate_lap(car, d, trk, config=FAST)
+    r1 = simulate.simulate_lap(
+        car, d, trk, config=simulate.SimConfig(dt=1e-3, method="euler", record_every=20)
+    )
+    assert bool(r2.completed) and not bool(r2.off_track)
+    assert abs(float(r2.lap_time) / float(r1.lap_time) - 1) < 1e-3
+    assert abs(float(r2.max_abs_offset) / float(r1.max_abs_offset) - 1) < 0.05
+    t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, sp.SpeedProfileParams())))
+    assert float(r2.lap_time) >= t_profile
+
+
+def test_vmap_over_driver_skill(car, stadium):
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    skills = jnp.array([1.0, 1.5])
+    drivers = jax.vmap(lambda s: drv.make_driver(car, skill=s))(skills)
+    n = simulate.n_steps_for(stadium, FAST, limits)
+    batch = jax.vmap(lambda d: simulate._simulate_jit(car, d, stadium, limits, FAST, n).lap_time)(
+        drivers
+    )
+    one = simulate.simulate_lap(car, drv.make_driver(car, skill=1.5), stadium, limits, FAST)
+    assert float(batch[1]) == pytest.approx(float(one.lap_time), rel=1e-9)
+
+
+def test_four_jacking_iterations_give_the_same_lap(car, stadium):
+    """The faster 4-pass load loop (2x quicker laps) against the SPEC's 10 passes."""
+    from diffveh import vehicle
+
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    d = drv.make_driver(car)
+    r10 = simulate.simulate_lap(car, d, stadium, limits, FAST)
+    cfg4 = simulate.SimConfig(
+        dt=FAST.dt, method=FAST.method, vehicle=vehicle.VehicleConfig(n_jacking_iter=4)
+    )
+    r4 = simulate.simulate_lap(car, d, stadium, limits, cfg4)
+    assert float(r4.lap_time) == pytest.approx(float(r10.lap_time), abs=1e-3)
+    assert float(r4.max_abs_offset) == pytest.approx(float(r10.max_abs_offset), rel=1e-3)
+    np.testing.assert_allclose(r4.fz, r10.fz, atol=1.0)  # N
