@@ -206,3 +206,26 @@ def test_four_jacking_iterations_give_the_same_lap(car, stadium):
     assert float(r4.lap_time) == pytest.approx(float(r10.lap_time), abs=1e-3)
     assert float(r4.max_abs_offset) == pytest.approx(float(r10.max_abs_offset), rel=1e-3)
     np.testing.assert_allclose(r4.fz, r10.fz, atol=1.0)  # N
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(track_io.shipped_tracks()))
+def test_every_shipped_circuit_completed_and_not_faster_than_profile(car, name):
+    trk, _ = track_io.load_track(name)
+    limits = sp.SpeedProfileParams()
+    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    res = simulate.simulate_lap(car, drv.make_driver(car), trk, limits, cfg)
+    assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+    t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
+    assert float(res.lap_time) >= t_profile
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("setup", ["understeer", "oversteer"])
+def test_thesis_presets_and_multipliers_stay_on_track(setup):
+    trk, _ = track_io.load_track("windsor_f463")
+    car = presets.get_preset(setup)
+    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    for skill in (1.0, 1.25, 1.5):
+        res = simulate.simulate_lap(car, drv.make_driver(car, skill=skill), trk, config=cfg)
+        assert bool(res.completed) and not bool(res.off_track), (setup, skill)
