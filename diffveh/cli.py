@@ -240,14 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Sub-command modules that register themselves (``register(subparsers)``)."""
-    registers = []
-    try:
-        from diffveh import cli_steady
+    from diffveh import cli_opt, cli_steady
 
-        registers.append(cli_steady.register)
-    except ImportError:
-        pass
-    return registers
+    return [cli_steady.register, cli_opt.register]
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,69 @@
+"""Figures of an optimisation: convergence (cost, lap time, parameters per step)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+
+def close(fig) -> None:
+    plt.close(fig)
+
+
+def convergence_figure(results: dict):
+    """Cost and lap time per step (invalid laps marked), and each parameter scaled to its box.
+
+    Args:
+        results: a results dict (:mod:`optimise.results`).
+    """
+    hist = results.get("history", [])
+    steps = np.array([h["step"] for h in hist], dtype=float)
+    cost = np.array([h["cost"] for h in hist], dtype=float)
+    lap = np.array(
+        [np.nan if h.get("lap_time") is None else h["lap_time"] for h in hist], dtype=float
+    )
+    valid = np.array(
+        [
+            bool(h.get("completed", True))
+            and not h.get("off_track", False)
+            and not h.get("spun", False)
+            for h in hist
+        ],
+        dtype=bool,
+    )
+    fig, axes = plt.subplots(3, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
+    ax = axes[0]
+    ax.plot(steps, cost, "-o", ms=3, label="cost")
+    if (~valid).any():
+        ax.plot(steps[~valid], cost[~valid], "x", color="red", label="invalid lap")
+    best = results.get("best")
+    if best:
+        ax.axhline(best["cost"], color="grey", ls="--", lw=0.8, label=f"best {best['cost']:.3f}")
+    ax.set_ylabel("cost [-]")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    ax = axes[1]
+    ax.plot(steps, lap, "-o", ms=3, color="C1")
+    ax.set_ylabel("lap time [s]")
+    ax.grid(True, alpha=0.3)
+    ax = axes[2]
+    bounds = results.get("bounds", {})
+    for name in results.get("names", []):
+        vals = np.array([h["params"][name] for h in hist], dtype=float)
+        lo, hi = bounds.get(name, (np.nanmin(vals), np.nanmax(vals)))
+        width = (hi - lo) or 1.0
+        ax.plot(steps, (vals - lo) / width, "-", label=f"{name} [{lo:.4g}, {hi:.4g}]")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("parameter, scaled to its box [-]")
+    ax.set_xlabel("Adam step")
+    ax.legend(loc="best", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    title = (
+        f"{results.get('track', '')}, {results.get('vehicle', '')}, "
+        f"skill {results.get('driver_skill', '')}: {results.get('status', '')}"
+    )
+    fig.suptitle(title)
+    return fig

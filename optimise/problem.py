@@ -1,0 +1,172 @@
+"""A lap as a differentiable function of a few bounded parameters.
+
+:class:`LapProblem` fixes a track, the static lap settings (default :data:`GRAD_CONFIG`), the
+number of steps and the cost weights, and exposes pure functions of a parameter vector ``x``
+(in the order of its :class:`~optimise.space.Space`) and of the base ``(car, driver,
+limits)``; the base parameters are arguments, not constants, so one compilation serves every
+driver skill:
+
+* :meth:`LapProblem.lap` ``(x, car, driver, limits) -> LapResult``;
+* :meth:`LapProblem.loss` ``(x, car, driver, limits) -> (cost, summary)`` with the weighted
+  objective of :func:`diffveh.costs.objective` and a dict of scalar lap figures;
+* :meth:`LapProblem.value_and_grad` ``(mode)``: reverse mode (``jax.value_and_grad``; with the
+  per-step ``jax.checkpoint`` of the config its memory stays below 1 GB on a 2.5 km lap) or
+  forward mode (``jax.jacfwd``, all tangents in one pass).
+
+The number of steps is chosen once, at the slowest speed-profile limits of the box (the lower
+bound of every limit the space moves), so the same compiled lap serves the whole box.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+
+from diffveh import costs, simulate, vehicle
+from diffveh import driver as drv
+from diffveh import speed_profile as sp
+from diffveh.track import Track
+from optimise import space as sp_space
+from optimise.space import Space
+
+#: Lap settings for gradients: semi-implicit Euler at 2 ms, the smooth (softmax) gear choice,
+#: a checkpoint per step (reverse mode stores one carry per step), coarse records.
+GRAD_CONFIG = simulate.SimConfig(
+    dt=2e-3, method="euler", smooth_gear=True, checkpoint=True, record_every=50
+)
+
+#: Scalar lap figures returned beside the cost (``summary``).
+SUMMARY_FIELDS = (
+    "lap_time",
+    "completed",
+    "off_track",
+    "spun",
+    "non_finite",
+    "rms_offset",
+    "max_abs_offset",
+    "smooth_max_offset",
+    "track_limit_penalty",
+    "max_lateral_acceleration",
+    "max_utilisation",
+    "max_excess_offset",
+)
+
+GRAD_MODES = ("reverse", "forward")
+#: The default objective weights (:class:`diffveh.costs.CostWeights`).
+DEFAULT_WEIGHTS = costs.CostWeights()
+
+
+def slowest_limits(limits: sp.SpeedProfileParams, names, bounds: dict) -> sp.SpeedProfileParams:
+    """``limits`` with every speed-profile limit in ``names`` at the lower end of its box."""
+    upd = {n: float(bounds[n][0]) for n in names if n in sp.BOUNDS}
+    return dataclasses.replace(limits, **upd) if upd else limits
+
+
+def summary_of(res: simulate.LapResult, weights: costs.CostWeights) -> tuple:
+    """(cost, summary dict) of a lap: the objective, its terms and the lap's scalar figures."""
+    terms = costs.lap_costs(res)
+    out = {f: getattr(res, f) for f in SUMMARY_FIELDS}
+    out.update({f"cost_{k}": jnp.asarray(v) for k, v in terms.items()})
+    cost = costs.objective(res, weights)
+    out["cost"] = cost
+    return cost, out
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LapProblem:
+    """A lap on one track as a function of the parameters of ``space`` (module docstring).
+
+    Attributes:
+        track: the processed track (a constant of the compiled functions).
+        space: the parameters moved and their bounds.
+        config: static lap settings.
+        n_steps: static number of steps.
+        weights: objective weights.
+    """
+
+    track: Track
+    space: Space
+    config: simulate.SimConfig = GRAD_CONFIG
+    n_steps: int = 0
+    weights: costs.CostWeights = DEFAULT_WEIGHTS
+
+    @classmethod
+    def create(
+        cls,
+        track: Track,
+        car: vehicle.VehicleParams,
+        limits: sp.SpeedProfileParams,
+        names,
+        *,
+        config: simulate.SimConfig = GRAD_CONFIG,
+        weights: costs.CostWeights = DEFAULT_WEIGHTS,
+        n_steps: int | None = None,
+    ) -> LapProblem:
+        """The problem of moving ``names`` within their documented bounds for ``car``.
+
+        ``n_steps`` defaults to :func:`diffveh.simulate.n_steps_for` at :func:`slowest_limits`.
+        """
+        space = Space.create(names, car)
+        if n_steps is None:
+            slow = slowest_limits(limits, space.names, space.bounds_dict())
+            n_steps = simulate.n_steps_for(track, config, slow)
+        return cls(track=track, space=space, config=config, n_steps=int(n_steps), weights=weights)
+
+    # ------------------------------------------------------------------ pure functions
+    def _lap_fn(self):
+        return simulate.lap_function(self.track, self.config, self.n_steps)
+
+    def params(self, x, car, driver, limits):
+        """(car, driver, limits) with the values ``x`` applied."""
+        return sp_space.apply(self.space.as_dict(x), car, driver, limits)
+
+    def lap(self, x, car, driver, limits) -> simulate.LapResult:
+        """The lap at parameter values ``x`` (pure; jit/vmap/grad it)."""
+        c, d, lim = self.params(x, car, driver, limits)
+        return self._lap_fn()(c, d, lim)
+
+    def loss(self, x, car, driver, limits):
+        """``(cost, summary)`` at ``x`` (pure)."""
+        return summary_of(self.lap(x, car, driver, limits), self.weights)
+
+    def value_and_grad(self, mode: str = "reverse"):
+        """``f(x, car, driver, limits) -> ((cost, summary), dcost/dx)`` (pure, not jitted).
+
+        Args:
+            mode: ``"reverse"`` (one backward pass) or ``"forward"`` (one forward pass with
+                ``space.size`` tangents).
+        """
+        if mode == "reverse":
+            return jax.value_and_grad(self.loss, has_aux=True)
+        if mode == "forward":
+
+            def fwd(x, car, driver, limits):
+                def f(xx):
+                    c, aux = self.loss(xx, car, driver, limits)
+                    return c, (c, aux)
+
+                g, (c, aux) = jax.jacfwd(f, has_aux=True)(x)
+                return (c, aux), g
+
+            return fwd
+        raise ValueError(f"gradient mode {mode!r}: expected one of {', '.join(GRAD_MODES)}")
+
+    # ------------------------------------------------------------------ compiled helpers
+    def jitted(self, what: str):
+        """Cached jitted versions: ``"lap"``, ``"loss"``, ``"reverse"``, ``"forward"``."""
+        cache = self.__dict__.setdefault("_jit_cache", {})
+        if what not in cache:
+            if what == "lap":
+                cache[what] = jax.jit(self.lap)
+            elif what == "loss":
+                cache[what] = jax.jit(self.loss)
+            else:
+                cache[what] = jax.jit(self.value_and_grad(what))
+        return cache[what]
+
+
+def default_driver(car, skill: float = 1.0) -> drv.DriverParams:
+    """The default driver (gains :data:`diffveh.driver.DEFAULT_GAINS`) of a given skill."""
+    return drv.make_driver(car, skill=skill)

@@ -1,0 +1,344 @@
+"""The optimisable parameters, their documented bounds, and a bounded reparametrisation.
+
+Names (SPEC sec. 7) and bounds:
+
+====================  ===========================================================  =============
+name                  bounds                                                       moves
+====================  ===========================================================  =============
+``roll_front_share``  :func:`~diffveh.vehicle.achievable_roll_share_range` of the  anti-roll bars
+                      car (non-negative bars) intersected with [0.25, 0.85]
+``xi``                :data:`diffveh.driver.BOUNDS` [0.2, 3.0]                     driver gain
+``omega``             :data:`diffveh.driver.BOUNDS` [0.1, 5.0] rad/s               driver gain
+``kp``                :data:`diffveh.driver.BOUNDS` [0.0, 20.0] rad m              driver gain
+``a_lat_max``         [4, 10] m/s^2                                                speed profile
+``a_brake_max``       [3, 10] m/s^2                                                speed profile
+``a_drive_max``       [1, 5] m/s^2                                                 speed profile
+====================  ===========================================================  =============
+
+The speed-profile boxes are narrower, realistic parts of :data:`diffveh.speed_profile.BOUNDS`:
+a passenger car on road tyres (peak friction ~1) corners at up to ~9-10 m/s^2 and brakes at up
+to ~10 m/s^2; the default car (185 kW, 1093 kg, rear drive) is traction- and power-limited to
+well below 5 m/s^2 of drive acceleration above 15 m/s. Below 4 / 3 / 1 m/s^2 the laps are
+needlessly slow (and need longer simulations).
+
+:class:`Space` maps an unconstrained vector ``z`` to the box with a sigmoid,
+``x = lo + (hi - lo) sigmoid(z)``, so an optimiser working on ``z`` can never leave the box;
+:meth:`Space.to_unconstrained` is its inverse (values are first clipped a hair inside the box).
+
+:func:`apply` sets parameter values (concrete or traced) on a car, driver and speed-profile
+limits; it also knows the other leaves a sweep may vary (:data:`EXTRA_NAMES`: the remaining
+driver gains, ``v_max`` and the scalar vehicle parameters), each with its documented range.
+
+Example:
+    >>> from diffveh import driver, presets
+    >>> from diffveh.speed_profile import SpeedProfileParams
+    >>> car = presets.get_preset("default")
+    >>> space = Space.create(["roll_front_share", "a_lat_max"], car)
+    >>> x = space.from_unconstrained(space.to_unconstrained([0.6, 8.0]))
+    >>> car2, drv2, lim2 = apply(space.as_dict(x), car, driver.make_driver(car),
+    ...                          SpeedProfileParams())
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from diffveh import driver as drv
+from diffveh import speed_profile as sp
+from diffveh import vehicle
+
+#: The parameters the optimiser can move, in their canonical order.
+NAMES = ("roll_front_share", "xi", "omega", "kp", "a_lat_max", "a_brake_max", "a_drive_max")
+#: Outer box of the front roll-stiffness share (intersected with the car's achievable range).
+ROLL_SHARE_BOX = (0.25, 0.85)
+#: Realistic boxes of the speed-profile limits (inside :data:`diffveh.speed_profile.BOUNDS`).
+LIMIT_BOUNDS = {"a_lat_max": (4.0, 10.0), "a_brake_max": (3.0, 10.0), "a_drive_max": (1.0, 5.0)}
+DRIVER_NAMES = ("xi", "omega", "kp")
+LIMIT_NAMES = ("a_lat_max", "a_brake_max", "a_drive_max")
+
+#: Units of every name, for labels and messages.
+UNITS = {
+    "roll_front_share": "-",
+    "xi": "-",
+    "omega": "rad/s",
+    "kp": "rad m",
+    "a_lat_max": "m/s^2",
+    "a_brake_max": "m/s^2",
+    "a_drive_max": "m/s^2",
+    "v_max": "m/s",
+    "speed_gain": "s^3/m^3",
+    "preview_base": "m",
+    "preview_time": "s",
+}
+
+
+def _vehicle_field_ranges() -> dict[str, tuple[float, float]]:
+    """Scalar vehicle fields with a documented range in :data:`diffveh.params_io.FIELDS`."""
+    from diffveh import params_io
+
+    out = {}
+    for f in params_io.FIELDS:
+        if f.array or f.factor != 1.0 or not f.field or "." in f.field:
+            continue
+        if f.field in {"k_arb_front", "k_arb_rear"}:
+            continue  # use roll_front_share, which keeps the total roll stiffness
+        lo = f.lo if not f.lo_open else math.nextafter(f.lo, math.inf)
+        hi = f.hi if not f.hi_open else math.nextafter(f.hi, -math.inf)
+        out[f.field] = (lo, hi)
+    return out
+
+
+def extra_bounds() -> dict[str, tuple[float, float]]:
+    """Other leaves a sweep may vary, with their documented ranges (not optimised by default).
+
+    The remaining driver gains (:data:`diffveh.driver.BOUNDS`), ``v_max``
+    (:data:`diffveh.speed_profile.BOUNDS`) and the scalar vehicle parameters of
+    :data:`diffveh.params_io.FIELDS` (by their :class:`~diffveh.vehicle.VehicleParams`
+    field name, e.g. ``mass``, ``h_cg``).
+    """
+    out = {k: v for k, v in drv.BOUNDS.items() if k not in DRIVER_NAMES}
+    out["v_max"] = sp.BOUNDS["v_max"]
+    for k, v in _vehicle_field_ranges().items():
+        out.setdefault(k, v)
+    return out
+
+
+def _vehicle_fields() -> set[str]:
+    return {f.name for f in dataclasses.fields(vehicle.VehicleParams)}
+
+
+EXTRA_NAMES = tuple(extra_bounds())
+
+
+def bounds(car: vehicle.VehicleParams | None = None) -> dict[str, tuple[float, float]]:
+    """Documented bounds of the optimisable parameters (see the module docstring).
+
+    Args:
+        car: concrete vehicle parameters; they fix the achievable roll-share range. Without a
+            car the roll share gets :data:`ROLL_SHARE_BOX`.
+    """
+    lo, hi = ROLL_SHARE_BOX
+    if car is not None:
+        a_lo, a_hi = vehicle.achievable_roll_share_range(car)
+        lo, hi = max(lo, a_lo), min(hi, a_hi)
+        if not lo < hi:
+            raise ValueError(
+                f"roll_front_share: the car's achievable range {a_lo:.4f}..{a_hi:.4f} does not "
+                f"overlap the box {ROLL_SHARE_BOX[0]}..{ROLL_SHARE_BOX[1]}"
+            )
+    out = {"roll_front_share": (lo, hi)}
+    for name in DRIVER_NAMES:
+        out[name] = tuple(float(v) for v in drv.BOUNDS[name])
+    out.update(LIMIT_BOUNDS)
+    return out
+
+
+def all_bounds(car: vehicle.VehicleParams | None = None) -> dict[str, tuple[float, float]]:
+    """:func:`bounds` plus :func:`extra_bounds`: every name :func:`apply` knows."""
+    return {**bounds(car), **extra_bounds()}
+
+
+def check_names(names: Sequence[str], *, allow_extra: bool = False, flag: str = "") -> tuple:
+    """Validate parameter names (no duplicates, known); returns them as a tuple."""
+    where = f"{flag}: " if flag else ""
+    known = NAMES + (EXTRA_NAMES if allow_extra else ())
+    names = tuple(str(n).strip() for n in names)
+    if not names:
+        raise ValueError(f"{where}no parameter names given; expected some of {', '.join(NAMES)}")
+    for n in names:
+        if n not in known:
+            extra = " (or another leaf: " + ", ".join(EXTRA_NAMES) + ")" if allow_extra else ""
+            raise ValueError(
+                f"{where}unknown parameter {n!r}; expected one of {', '.join(NAMES)}{extra}"
+            )
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ValueError(f"{where}parameter(s) given twice: {', '.join(dup)}")
+    return names
+
+
+def check_value(name: str, value: float, box: tuple[float, float], flag: str = "") -> float:
+    """Raise ``ValueError`` (naming ``flag`` and ``name``) if ``value`` is outside ``box``."""
+    where = f"{flag}: " if flag else ""
+    v = float(value)
+    lo, hi = box
+    if not math.isfinite(v) or v < lo - 1e-12 or v > hi + 1e-12:
+        unit = UNITS.get(name, "")
+        raise ValueError(
+            f"{where}{name} = {v:g} is outside its bounds [{lo:g}, {hi:g}]"
+            + (f" {unit}" if unit and unit != "-" else "")
+        )
+    return v
+
+
+def current_values(
+    car: vehicle.VehicleParams,
+    driver: drv.DriverParams,
+    limits: sp.SpeedProfileParams,
+    names: Sequence[str] = NAMES,
+) -> dict[str, float]:
+    """The present values of ``names`` on (car, driver, limits), as floats."""
+    out = {}
+    for n in names:
+        if n == "roll_front_share":
+            out[n] = float(vehicle.roll_front_share(car))
+        elif hasattr(driver, n) and n != "internal":
+            out[n] = float(getattr(driver, n))
+        elif hasattr(limits, n):
+            out[n] = float(getattr(limits, n))
+        elif n in _vehicle_fields():
+            out[n] = float(getattr(car, n))
+        else:
+            raise ValueError(f"unknown parameter {n!r}")
+    return out
+
+
+def apply(
+    values: Mapping[str, jax.Array | float],
+    car: vehicle.VehicleParams,
+    driver: drv.DriverParams,
+    limits: sp.SpeedProfileParams,
+    *,
+    skill=None,
+) -> tuple[vehicle.VehicleParams, drv.DriverParams, sp.SpeedProfileParams]:
+    """Set parameter values on a car, driver and limits (differentiable, vmappable).
+
+    Vehicle fields are set first; the roll share then sets the anti-roll bars keeping the
+    (possibly changed) total roll stiffness (:func:`diffveh.vehicle.with_roll_front_share`).
+    If a vehicle field changed or ``skill`` is given, the driver's internal model is rebuilt
+    from the new car (``skill`` = its mass multiplier; else the driver's present ratio of
+    believed to true mass is kept), so a driver keeps "knowing" the car it drives.
+
+    Args:
+        values: ``{name: value}``, names from :data:`NAMES` or :data:`EXTRA_NAMES`.
+        car, driver, limits: the base parameters.
+        skill: optional internal-model mass multiplier.
+
+    Returns:
+        (car, driver, limits) with the values set.
+    """
+    veh_fields = _vehicle_fields()
+    car_updates, drv_updates, lim_updates = {}, {}, {}
+    for name, val in values.items():
+        if name == "roll_front_share":
+            continue
+        if name in veh_fields:
+            car_updates[name] = val
+        elif name in DRIVER_NAMES or name in drv.BOUNDS:
+            drv_updates[name] = val
+        elif name in LIMIT_NAMES or name in sp.BOUNDS:
+            lim_updates[name] = val
+        else:
+            raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(NAMES)}")
+    new_car = dataclasses.replace(car, **car_updates) if car_updates else car
+    if "roll_front_share" in values:
+        new_car = vehicle.with_roll_front_share(new_car, values["roll_front_share"])
+    if car_updates or skill is not None:
+        if skill is None:
+            skill = driver.internal.mass / car.mass
+        driver = dataclasses.replace(driver, internal=drv.internal_model(new_car, skill))
+    if "max_steer" in car_updates:
+        drv_updates.setdefault("max_steer", car_updates["max_steer"])
+    if drv_updates:
+        driver = dataclasses.replace(driver, **drv_updates)
+    if lim_updates:
+        limits = dataclasses.replace(limits, **lim_updates)
+    return new_car, driver, limits
+
+
+@dataclasses.dataclass(frozen=True)
+class Space:
+    """An ordered set of bounded parameters and the sigmoid map to an unconstrained vector.
+
+    Attributes:
+        names: parameter names (a subset of :data:`NAMES` or :data:`EXTRA_NAMES`).
+        lo: lower bounds, one per name.
+        hi: upper bounds, one per name.
+    """
+
+    names: tuple[str, ...]
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+
+    @classmethod
+    def create(
+        cls, names: Sequence[str], car: vehicle.VehicleParams | None = None, *, flag: str = ""
+    ) -> Space:
+        """The space of ``names`` with the documented :func:`bounds` for ``car``."""
+        names = check_names(names, allow_extra=True, flag=flag)
+        b = all_bounds(car)
+        return cls(
+            names=names,
+            lo=tuple(float(b[n][0]) for n in names),
+            hi=tuple(float(b[n][1]) for n in names),
+        )
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    def bounds_dict(self) -> dict[str, tuple[float, float]]:
+        return {n: (lo, hi) for n, lo, hi in zip(self.names, self.lo, self.hi, strict=True)}
+
+    def from_unconstrained(self, z):
+        """Box values ``lo + (hi - lo) sigmoid(z)`` (differentiable)."""
+        lo, hi = jnp.asarray(self.lo), jnp.asarray(self.hi)
+        return lo + (hi - lo) * jax.nn.sigmoid(jnp.asarray(z))
+
+    def to_unconstrained(self, x, margin: float = 1e-6):
+        """Inverse of :meth:`from_unconstrained`, after clipping ``x`` a ``margin`` (relative
+        to the box width) inside the box."""
+        lo, hi = np.asarray(self.lo), np.asarray(self.hi)
+        u = (np.asarray(x, dtype=float) - lo) / (hi - lo)
+        u = np.clip(u, margin, 1.0 - margin)
+        return jnp.asarray(np.log(u) - np.log1p(-u))
+
+    def check(self, x, flag: str = "") -> np.ndarray:
+        """Concrete values as a float array, ``ValueError`` for any outside the box."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.shape != (self.size,):
+            raise ValueError(f"expected {self.size} values ({', '.join(self.names)}), got {x}")
+        for n, v, lo, hi in zip(self.names, x, self.lo, self.hi, strict=True):
+            check_value(n, v, (lo, hi), flag)
+        return x
+
+    def contains(self, x) -> bool:
+        """All values inside the closed box (and finite)."""
+        x = np.asarray(x, dtype=float)
+        return bool(
+            np.all(np.isfinite(x))
+            and np.all(x >= np.asarray(self.lo))
+            and np.all(x <= np.asarray(self.hi))
+        )
+
+    def as_dict(self, x) -> dict:
+        """``{name: x[i]}`` (keeps arrays or tracers as they are)."""
+        return {n: x[i] for i, n in enumerate(self.names)}
+
+    def floats(self, x) -> dict[str, float]:
+        """``{name: float(x[i])}`` for reports."""
+        x = np.asarray(x, dtype=float)
+        return {n: float(x[i]) for i, n in enumerate(self.names)}
+
+    def vector(self, values: Mapping[str, float]) -> np.ndarray:
+        """The values of a ``{name: value}`` mapping in this space's order."""
+        missing = [n for n in self.names if n not in values]
+        if missing:
+            raise ValueError(f"missing parameter value(s): {', '.join(missing)}")
+        return np.array([float(values[n]) for n in self.names])
+
+    def sample(self, n: int, seed: int = 0, edge: float = 0.02) -> np.ndarray:
+        """(n, size) points: the box corners pulled ``edge`` (relative) inside, then uniform
+        random points (deterministic for a seed)."""
+        lo, hi = np.asarray(self.lo), np.asarray(self.hi)
+        rng = np.random.default_rng(seed)
+        pts = [lo + (hi - lo) * edge, hi - (hi - lo) * edge]
+        while len(pts) < n:
+            pts.append(lo + (hi - lo) * rng.uniform(size=self.size))
+        return np.array(pts[:n])

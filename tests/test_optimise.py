@@ -1,0 +1,468 @@
+"""The optimiser: bounds, convergence, best result, results file round trip, resume, CLI input."""
+
+import argparse
+import json
+import math
+import re
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from diffveh import presets
+from diffveh import speed_profile as sp
+from diffveh import track as T
+from optimise import results as rio
+from optimise import space as S
+from optimise.adam import Adam, best_entry
+from optimise.problem import GRAD_CONFIG
+from optimise.run import SetupOptimiser
+
+LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
+
+
+def _stadium(straight=60.0, radius=30.0, width=4.0):
+    """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
+    pts = []
+    for x in np.arange(0.0, straight, 2.0):
+        pts.append((x, -radius))
+    for a in np.arange(-math.pi / 2, math.pi / 2, 2.0 / radius):
+        pts.append((straight + radius * math.cos(a), radius * math.sin(a)))
+    for x in np.arange(straight, 0.0, -2.0):
+        pts.append((x, radius))
+    for a in np.arange(math.pi / 2, 3 * math.pi / 2, 2.0 / radius):
+        pts.append((radius * math.cos(a), radius * math.sin(a)))
+    xy = np.array(pts)
+    n = len(xy)
+    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+
+
+@pytest.fixture(scope="module")
+def car():
+    return presets.get_preset("default")
+
+
+# ------------------------------------------------------------------------------ space
+def test_bounds_are_the_documented_ones(car):
+    b = S.bounds(car)
+    lo, hi = b["roll_front_share"]
+    a_lo, a_hi = __import__("diffveh.vehicle", fromlist=["x"]).achievable_roll_share_range(car)
+    assert lo == max(0.25, a_lo) and hi == min(0.85, a_hi)
+    assert b["xi"] == (0.2, 3.0) and b["omega"] == (0.1, 5.0) and b["kp"] == (0.0, 20.0)
+    assert b["a_lat_max"] == (4.0, 10.0)
+    for n in ("a_lat_max", "a_brake_max", "a_drive_max"):  # inside the profile's own bounds
+        assert sp.BOUNDS[n][0] <= b[n][0] < b[n][1] <= sp.BOUNDS[n][1]
+
+
+def test_sigmoid_map_round_trip_and_stays_in_the_box(car):
+    space = S.Space.create(S.NAMES, car)
+    x = np.array([0.6, 0.8, 4.0, 4.0, 7.0, 7.0, 3.0])
+    np.testing.assert_allclose(space.from_unconstrained(space.to_unconstrained(x)), x, rtol=1e-12)
+    for z in (-1e3, -40.0, 0.0, 40.0, 1e3):
+        xx = np.asarray(space.from_unconstrained(jnp.full(7, z)))
+        assert space.contains(xx)
+    with pytest.raises(ValueError, match="kp = 25 is outside its bounds"):
+        space.check([0.6, 0.8, 4.0, 25.0, 7.0, 7.0, 3.0])
+
+
+def test_apply_sets_every_parameter(car):
+    from diffveh import driver as drv
+    from diffveh import vehicle
+
+    d = drv.make_driver(car, skill=1.25)
+    vals = {
+        "roll_front_share": 0.4,
+        "xi": 1.1,
+        "omega": 2.5,
+        "kp": 6.0,
+        "a_lat_max": 8.0,
+        "a_brake_max": 6.0,
+        "a_drive_max": 2.0,
+    }
+    c2, d2, l2 = S.apply(vals, car, d, LIMITS)
+    assert float(vehicle.roll_front_share(c2)) == pytest.approx(0.4)
+    assert (d2.xi, d2.omega, d2.kp) == (1.1, 2.5, 6.0)
+    assert (l2.a_lat_max, l2.a_brake_max, l2.a_drive_max, l2.v_max) == (8.0, 6.0, 2.0, 30.0)
+    assert S.current_values(c2, d2, l2) == pytest.approx(vals)
+    # a vehicle field rebuilds the internal model, keeping the skill (believed / true mass)
+    _, d3, _ = S.apply({"mass": 1500.0}, car, d, LIMITS)
+    assert float(d3.internal.mass) == pytest.approx(1.25 * 1500.0)
+    with pytest.raises(ValueError, match="unknown parameter"):
+        S.apply({"nope": 1.0}, car, d, LIMITS)
+
+
+# ------------------------------------------------------------------------------ Adam (cheap)
+def _quadratic(target):
+    target = jnp.asarray(target)
+
+    def loss(x):
+        c = 1.0 + jnp.sum((x - target) ** 2)
+        return c, {"completed": jnp.asarray(True), "off_track": jnp.asarray(False)}
+
+    return loss
+
+
+def test_adam_never_leaves_the_box_even_with_a_huge_step(car):
+    space = S.Space.create(["roll_front_share", "kp", "a_lat_max"], car)
+    # optimum far outside the box in every coordinate, learning rate absurdly large
+    adam = Adam(_quadratic([5.0, -30.0, 50.0]), space, lr=50.0)
+    run = adam.run((), 25, adam.init([0.5, 4.0, 7.0]), progress=False, tol=0.0)
+    assert len(run.history) == 25
+    for h in run.history:
+        assert space.contains(space.vector(h["params"])), h["params"]
+    last = space.vector(run.history[-1]["params"])
+    np.testing.assert_allclose(last, [space.hi[0], space.lo[1], space.hi[2]], atol=1e-6)
+
+
+def test_adam_converges_and_stops_early(car):
+    space = S.Space.create(["xi", "omega"], car)
+    adam = Adam(_quadratic([1.3, 2.2]), space, lr=0.2)
+    run = adam.run((), 400, adam.init([0.5, 4.0]), progress=False, tol=1e-6, patience=3)
+    assert run.status == "converged" and len(run.history) < 400
+    np.testing.assert_allclose(space.vector(run.best["params"]), [1.3, 2.2], atol=2e-3)
+    assert run.best["cost"] == min(h["cost"] for h in run.history)
+    # forward mode takes the same path
+    adam_f = Adam(_quadratic([1.3, 2.2]), space, lr=0.2, grad_mode="forward")
+    run_f = adam_f.run((), 10, adam_f.init([0.5, 4.0]), progress=False, tol=0.0)
+    for a, b in zip(run.history[:10], run_f.history, strict=True):
+        assert a["params"] == pytest.approx(b["params"], rel=1e-12)
+
+
+def test_best_ignores_invalid_laps():
+    hist = [
+        {"step": 0, "cost": 3.0, "completed": True, "off_track": False},
+        {"step": 1, "cost": 1.0, "completed": True, "off_track": True},
+        {"step": 2, "cost": 2.0, "completed": True, "off_track": False},
+        {"step": 3, "cost": 0.5, "completed": False, "off_track": False},
+        {"step": 4, "cost": 0.1, "completed": True, "off_track": False, "spun": True},
+    ]
+    assert best_entry(hist)["step"] == 2
+    assert best_entry(hist[1:2]) is None
+
+
+def test_nonfinite_gradient_components_do_not_move_the_point(car):
+    space = S.Space.create(["xi", "omega"], car)
+
+    def loss(x):
+        return x[0] ** 2 + jnp.sqrt(-1.0 + 0.0 * x[1]), {}
+
+    adam = Adam(loss, space, lr=0.1)
+    run = adam.run((), 3, adam.init([1.0, 2.0]), progress=False, tol=0.0)
+    assert not run.history[0]["grad_finite"]
+    assert run.history[-1]["params"]["omega"] == pytest.approx(2.0)
+    assert run.history[-1]["params"]["xi"] < 1.0
+
+
+def test_optimiser_state_json_round_trip(car):
+    space = S.Space.create(["xi", "omega"], car)
+    adam = Adam(_quadratic([1.3, 2.2]), space, lr=0.2)
+    run = adam.run((), 4, adam.init([0.5, 4.0]), progress=False, tol=0.0)
+    text = json.dumps(adam.state_to_json(run.state))
+    back = adam.state_from_json(json.loads(text))
+    assert back.step == 4
+    np.testing.assert_array_equal(np.asarray(back.z), np.asarray(run.state.z))
+    for a, b in zip(
+        jax.tree_util.tree_leaves(back.opt_state),
+        jax.tree_util.tree_leaves(run.state.opt_state),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    other = S.Space.create(["xi"], car)
+    with pytest.raises(ValueError, match="parameters stored"):
+        Adam(_quadratic([1.0]), other).state_from_json(json.loads(text))
+
+
+# ------------------------------------------------------------------------------ real laps
+@pytest.fixture(scope="module")
+def opt(car):
+    cfg = GRAD_CONFIG.__class__(**{**GRAD_CONFIG.__dict__, "t_max": 30.0})
+    return SetupOptimiser.create(
+        "stadium",
+        track=_stadium(),
+        car=car,
+        names=["roll_front_share", "a_lat_max"],
+        limits=LIMITS,
+        lr=0.1,
+        grad_mode="forward",
+        config=cfg,
+    )
+
+
+@pytest.fixture(scope="module")
+def straight_run(opt, tmp_path_factory):
+    out = tmp_path_factory.mktemp("opt") / "run4"
+    return opt.run(skill=1.0, steps=4, out_dir=out, tol=0.0, progress=False), out
+
+
+def test_optimise_writes_results_and_improves(straight_run):
+    res, out = straight_run
+    data = json.loads((out / "results.json").read_text())
+    assert data["format"] == rio.FORMAT and data["status"] == "max_steps"
+    assert len(data["history"]) == 4 and data["state"]["step"] == 4
+    assert data["initial"]["params"]["a_lat_max"] == pytest.approx(7.0)
+    assert data["best"]["cost"] <= data["initial"]["cost"]
+    assert data["best"]["lap"]["completed"] and not data["best"]["lap"]["off_track"]
+    assert data["best"]["lap_time_s"] < data["initial"]["lap_time_s"]  # a_lat_max goes up
+    for key, name in (
+        ("convergence_plot", "convergence.png"),
+        ("before_plot", "lap_before.png"),
+        ("after_plot", "lap_after.png"),
+    ):
+        assert data["files"][key] == str(out / name) and (out / name).stat().st_size > 1000
+    assert res["files"]["results"] == str(out / "results.json")
+    assert not (out / rio.CHECKPOINT).exists()
+    for h in data["history"]:
+        assert set(h) >= {"step", "params", "cost", "costs", "lap_time", "completed", "off_track"}
+
+
+def test_refuses_to_overwrite_results(opt, straight_run):
+    _, out = straight_run
+    before = (out / "results.json").read_bytes()
+    with pytest.raises(FileExistsError, match="already exists"):
+        opt.run(skill=1.0, steps=1, out_dir=out, progress=False)
+    assert (out / "results.json").read_bytes() == before
+
+
+def test_resume_continues_exactly(opt, straight_run, tmp_path):
+    res4, _ = straight_run
+    first = opt.run(
+        skill=1.0, steps=2, out_dir=tmp_path / "a", tol=0.0, progress=False, plots=False
+    )
+    data, path = rio.read_results(tmp_path / "a")
+    assert data["state"]["step"] == 2
+    cont = opt.run(
+        skill=1.0,
+        steps=2,
+        out_dir=tmp_path / "b",
+        resume=data,
+        resumed_from=str(path),
+        tol=0.0,
+        progress=False,
+        plots=False,
+    )
+    assert cont["resumed_from"] == str(path) and cont["state"]["step"] == 4
+    assert [h["step"] for h in cont["history"]] == [0, 1, 2, 3]
+    for a, b in zip(cont["history"], res4["history"], strict=True):
+        assert a["params"] == pytest.approx(b["params"], rel=1e-10)
+        assert a["cost"] == pytest.approx(b["cost"], rel=1e-10)
+    assert cont["initial"]["params"] == first["initial"]["params"]
+    # the resumed folder is untouched
+    assert json.loads((tmp_path / "a" / "results.json").read_text()) == data
+
+
+def test_interrupt_keeps_the_results_so_far(opt, tmp_path, monkeypatch):
+    real_step = opt.adam.step
+    calls = {"n": 0}
+
+    def flaky(state, args):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real_step(state, args)
+
+    monkeypatch.setattr(opt.adam, "step", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        opt.run(skill=1.0, steps=10, out_dir=tmp_path / "c", progress=False, checkpoint_every=1)
+    data = json.loads((tmp_path / "c" / "results.json").read_text())
+    assert data["status"] == "interrupted" and len(data["history"]) == 2
+    assert data["best"] is not None and data["state"]["step"] == 2
+
+
+def test_checkpoint_is_written_while_running(opt, tmp_path, monkeypatch):
+    seen = []
+    real = rio.write_checkpoint
+
+    def spy(out_dir, results):
+        seen.append(len(results["history"]))
+        return real(out_dir, results)
+
+    monkeypatch.setattr(rio, "write_checkpoint", spy)
+    opt.run(
+        skill=1.0,
+        steps=2,
+        out_dir=tmp_path / "d",
+        progress=False,
+        checkpoint_every=1,
+        plots=False,
+        tol=0.0,
+    )
+    assert seen == [1, 2]
+    _, path = rio.read_results(tmp_path / "d")
+    assert path.name == "results.json"
+
+
+def test_read_results_rejects_other_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="--resume"):
+        rio.read_results(tmp_path / "nothing")
+    (tmp_path / "results.json").write_text('{"format": "other"}')
+    with pytest.raises(ValueError, match="not a diffveh optimisation results file"):
+        rio.read_results(tmp_path)
+    (tmp_path / "results.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a readable JSON"):
+        rio.read_results(tmp_path)
+
+
+# ------------------------------------------------------------------------------ CLI input
+def _parser():
+    from diffveh import cli_opt
+
+    parser = argparse.ArgumentParser(prog="diffveh")
+    cli_opt.register(parser.add_subparsers(dest="command", required=True))
+    return parser
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (
+            ["sweep", "--track", "windsor_f463", "--param", "roll_share=0.3:0.7:3"],
+            "unknown parameter 'roll_share'",
+        ),
+        (
+            ["sweep", "--track", "windsor_f463", "--param", "roll_front_share=0.3:0.7"],
+            "--param 'roll_front_share=0.3:0.7': expected NAME=LO:HI:N",
+        ),
+        (
+            ["sweep", "--track", "windsor_f463", "--param", "roll_front_share=0.1:0.7:3"],
+            "--param roll_front_share: roll_front_share = 0.1 is outside its bounds",
+        ),
+        (
+            ["sweep", "--track", "windsor_f463", "--param", "xi=0.5:1:3", "--driver-skill", "1,0"],
+            "--driver-skill: skill multiplier 0 is not a positive number",
+        ),
+        (["sweep", "--track", "windsor_f463"], "--param: give at least one"),
+        (
+            ["sweep", "--track", "windsor_f463", "--param", "xi=1", "--plot", "x.txt"],
+            "--plot x.txt: expected a .png",
+        ),
+        (
+            ["optimise", "--track", "windsor_f463", "--params", "xi,bogus", "--out", "X"],
+            "--params: unknown parameter 'bogus'",
+        ),
+        (["optimise", "--track", "windsor_f463", "--params", "xi,xi", "--out", "X"], "given twice"),
+        (
+            ["optimise", "--track", "windsor_f463", "--driver-skill", "-1", "--out", "X"],
+            "--driver-skill -1.0: expected a positive",
+        ),
+        (["optimise", "--track", "windsor_f463", "--lr", "0", "--out", "X"], "--lr 0.0"),
+        (["optimise", "--out", "X"], "--track: required"),
+        (
+            ["optimise", "--track", "windsor_f463", "--a-lat-max", "99", "--out", "X"],
+            "a_lat_max = 99.0 is outside its range",
+        ),
+    ],
+)
+def test_cli_bad_input_raises_value_error_naming_the_flag(argv, match, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = _parser().parse_args(argv)
+    with pytest.raises(ValueError, match=re.escape(match)):
+        args.func(args)
+
+
+def test_cli_optimise_refuses_existing_results_and_missing_resume(tmp_path):
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "results.json").write_text("{}")
+    args = _parser().parse_args(
+        ["optimise", "--track", "windsor_f463", "--out", str(tmp_path / "old")]
+    )
+    with pytest.raises(FileExistsError, match="already exists"):
+        args.func(args)
+    args = _parser().parse_args(
+        ["optimise", "--resume", str(tmp_path / "none"), "--out", str(tmp_path / "new")]
+    )
+    with pytest.raises(FileNotFoundError, match="--resume"):
+        args.func(args)
+
+
+def test_cli_resume_refuses_conflicting_flags(straight_run, tmp_path):
+    _, out = straight_run
+    data = json.loads((out / "results.json").read_text())
+    assert data["track"] == "stadium"
+    args = _parser().parse_args(
+        ["optimise", "--resume", str(out), "--driver-skill", "1.5", "--out", str(tmp_path / "n")]
+    )
+    with pytest.raises(ValueError, match=r"--driver-skill 1\.5: the run in"):
+        args.func(args)
+
+
+def test_main_cli_exit_status_2_when_wired(tmp_path, capsys):
+    from diffveh import cli
+
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    if "sweep" not in sub.choices:
+        pytest.skip("diffveh.cli does not register cli_opt yet")
+    code = cli.main(["sweep", "--track", "windsor_f463", "--param", "bogus=1:2:3"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("diffveh: error: --param: unknown parameter 'bogus'")
+
+
+# ------------------------------------------------------------------------------ CLI end to end
+def _stadium_csv(path):
+    trk = _stadium()
+    w = np.full(trk.n_points, 4.0)
+    rows = np.stack([np.asarray(trk.x), np.asarray(trk.y), w, w], axis=1)
+    np.savetxt(path, rows, delimiter=",", header="x_m,y_m,w_tr_right_m,w_tr_left_m", fmt="%.6f")
+    return path
+
+
+@pytest.mark.slow
+def test_cli_sweep_and_optimise_end_to_end(tmp_path, capsys):
+    csv = _stadium_csv(tmp_path / "stadium.csv")
+    args = _parser().parse_args(
+        [
+            "sweep",
+            "--track",
+            str(csv),
+            "--param",
+            "roll_front_share=0.4:0.6:2",
+            "--driver-skill",
+            "1.0,1.5",
+            "--v-max",
+            "30",
+            "--json",
+            "--plot",
+            str(tmp_path / "sweep.png"),
+        ]
+    )
+    assert args.func(args) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [(r["roll_front_share"], r["driver_skill"]) for r in rows] == [
+        (0.4, 1.0),
+        (0.4, 1.5),
+        (0.6, 1.0),
+        (0.6, 1.5),
+    ]
+    assert all(r["completed"] for r in rows) and (tmp_path / "sweep.png").is_file()
+
+    out1, out2 = tmp_path / "o1", tmp_path / "o2"
+    args = _parser().parse_args(
+        [
+            "optimise",
+            "--track",
+            str(csv),
+            "--params",
+            "roll_front_share,a_lat_max",
+            "--steps",
+            "2",
+            "--v-max",
+            "30",
+            "--out",
+            str(out1),
+            "--no-plots",
+            "--json",
+        ]
+    )
+    assert args.func(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["steps_done"] == 2 and summary["best"] is not None
+    args = _parser().parse_args(
+        ["optimise", "--resume", str(out1), "--steps", "1", "--out", str(out2), "--no-plots"]
+    )
+    assert args.func(args) == 0
+    data = json.loads((out2 / "results.json").read_text())
+    assert data["state"]["step"] == 3 and len(data["history"]) == 3
+    assert data["resumed_from"] == str(out1 / "results.json")
+    assert data["base"]["limits"]["v_max"] == 30.0
