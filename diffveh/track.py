@@ -434,3 +434,18 @@ def circle_points(radius_m: float, n: int, *, clockwise: bool = False):
     if clockwise:
         t = -t
     return np.stack([radius_m * np.cos(t), radius_m * np.sin(t)], axis=1)
+
+
+def stadium_points(straight_m: float, radius_m: float, spacing_m: float = 2.0):
+    """(N, 2) points of a stadium: two straights joined by half circles, counter-clockwise.
+
+    The first straight runs along y = -radius from x = 0; a test and example helper.
+    """
+    pts = [(x, -radius_m) for x in np.arange(0.0, straight_m, spacing_m)]
+    step = spacing_m / radius_m
+    for a in np.arange(-math.pi / 2, math.pi / 2, step):
+        pts.append((straight_m + radius_m * math.cos(a), radius_m * math.sin(a)))
+    pts += [(x, radius_m) for x in np.arange(straight_m, 0.0, -spacing_m)]
+    for a in np.arange(math.pi / 2, 3 * math.pi / 2, step):
+        pts.append((radius_m * math.cos(a), radius_m * math.sin(a)))
+    return np.array(pts)

@@ -1,7 +1,6 @@
 """Batched sweeps: grid parsing and validation, batch order, batched lap == single lap."""
 
 import dataclasses
-import math
 
 import numpy as np
 import pytest
@@ -17,16 +16,7 @@ LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 
 def _stadium(straight=60.0, radius=30.0, width=4.0):
     """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    pts = []
-    for x in np.arange(0.0, straight, 2.0):
-        pts.append((x, -radius))
-    for a in np.arange(-math.pi / 2, math.pi / 2, 2.0 / radius):
-        pts.append((straight + radius * math.cos(a), radius * math.sin(a)))
-    for x in np.arange(straight, 0.0, -2.0):
-        pts.append((x, radius))
-    for a in np.arange(math.pi / 2, 3 * math.pi / 2, 2.0 / radius):
-        pts.append((radius * math.cos(a), radius * math.sin(a)))
-    xy = np.array(pts)
+    xy = T.stadium_points(straight, radius)
     n = len(xy)
     return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 

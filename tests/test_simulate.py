@@ -28,16 +28,7 @@ def _ring(radius, width=4.0, n=None):
 
 def _stadium(straight=300.0, radius=60.0, width=4.0):
     """Two straights joined by half circles, ~1 m spacing, counter-clockwise."""
-    pts = []
-    for x in np.arange(0.0, straight, 2.0):
-        pts.append((x, -radius))
-    for a in np.arange(-math.pi / 2, math.pi / 2, 2.0 / radius):
-        pts.append((straight + radius * math.cos(a), radius * math.sin(a)))
-    for x in np.arange(straight, 0.0, -2.0):
-        pts.append((x, radius))
-    for a in np.arange(math.pi / 2, 3 * math.pi / 2, 2.0 / radius):
-        pts.append((radius * math.cos(a), radius * math.sin(a)))
-    xy = np.array(pts)
+    xy = T.stadium_points(straight, radius)
     n = len(xy)
     return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
