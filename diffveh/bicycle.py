@@ -1,13 +1,25 @@
 """The linear yaw-plane ("bicycle") model: the reference the 10-DOF model must meet at small
-lateral acceleration (thesis section 1.2, eqs. 1.17-1.29 and 3.1-3.3; SPEC section 6).
+lateral acceleration (thesis section 1.2, eqs. 1.17-1.29 and 3.1-3.3; SPEC section 6), and the
+model every driver's internal model is built from.
 
-* Axle cornering stiffness at static load: ``C_f = 2 C_alpha(W_f)``, ``C_r = 2 C_alpha(W_r)``
-  with ``C_alpha`` the tyre's ``BCD`` (:func:`diffveh.tire.cornering_stiffness`) and ``W``
-  the static wheel loads (thesis 2.23).
-* Understeer gradient ``K_us = (m / L) (b / C_f - a / C_r)`` [rad per m/s^2] (thesis 3.3 per g
-  of lateral acceleration: times g).
+* Tyre axle cornering stiffness at static load: ``C_f = 2 C_alpha(W_f)``, ``C_r = 2
+  C_alpha(W_r)`` with ``C_alpha`` the tyre's ``BCD`` (:func:`diffveh.tire.cornering_stiffness`)
+  of the axle's tyre (with its cornering-stiffness scale, :mod:`diffveh.wheel`) and ``W`` the
+  static wheel loads (thesis 2.23).
+* Lateral-force compliance steer (:mod:`diffveh.steering`) softens the front axle and
+  stiffens the rear one: ``C_f,eff = C_f / (1 + C_f c_f)``, ``C_r,eff = C_r / (1 - C_r c_r)``
+  (Gillespie 1992, ch. 6).
+* Roll steer adds ``(eps_f + eps_r) dphi/da_y`` with the model's roll gradient
+  ``m (h_cg - h_r) / K_phi`` (Gillespie 1992, ch. 6; :func:`diffveh.vehicle.roll_gradient`).
+* Understeer gradient ``K_us = (m / L) (b / C_f,eff - a / C_r,eff) + (eps_f + eps_r)
+  dphi/da_y`` [rad per m/s^2] (thesis 3.3 per g of lateral acceleration: times g).
 * Steady-state steer on a circle of radius R: ``delta = L / R + K_us a_y`` (thesis 3.5).
 * Steady yaw-rate gain ``r / delta = u / (L + K_us u^2)`` (thesis 1.26 rearranged).
+
+Named simplification: the linear model knows neither the load transfer's effect on the
+tyres (load sensitivity, which adds understeer or oversteer as a_y grows, and is how the
+roll-stiffness split acts) nor the drive force's; the 10-DOF car's measured gradient at
+0.5-2 m/s^2 matches it within a few per cent (tests/test_steady_state.py).
 
 Example:
     >>> from diffveh.presets import default_car
@@ -23,7 +35,7 @@ from typing import TYPE_CHECKING
 
 import jax.numpy as jnp
 
-from diffveh import suspension, tire
+from diffveh import suspension, tire, wheel
 
 if TYPE_CHECKING:  # pragma: no cover
     from diffveh.vehicle import VehicleParams
@@ -32,7 +44,9 @@ __all__ = [
     "RAD_PER_MPS2_TO_DEG_PER_G",
     "axle_cornering_stiffness",
     "critical_speed",
+    "roll_steer_gradient",
     "steady_steer",
+    "tyre_cornering_stiffness",
     "understeer_gradient",
     "understeer_gradient_deg_per_g",
     "yaw_rate_gain",
@@ -42,29 +56,53 @@ RAD_PER_MPS2_TO_DEG_PER_G = suspension.GRAVITY_MPS2 * 180.0 / math.pi
 """Multiply an understeer gradient in rad per m/s^2 by this to get deg/g."""
 
 
-def axle_cornering_stiffness(params: VehicleParams):
-    """Front and rear axle cornering stiffness at static load [N/rad] (both wheels, > 0).
+def tyre_cornering_stiffness(params: VehicleParams):
+    """Front and rear axle cornering stiffness of the tyres at static load [N/rad] (both
+    wheels, > 0), with the axle scales and without compliance steer.
 
     Returns:
         ``(C_f, C_r)``.
-
-    Example:
-        >>> from diffveh.presets import default_car
-        >>> cf, cr = axle_cornering_stiffness(default_car())  # ~ (93.8, 78.0) kN/rad
     """
-    w = suspension.static_corner_loads(params)
-    c = tire.cornering_stiffness(params.tire, w)
+    w = suspension.static_corner_loads(params.mass, params.a, params.b)
+    c = tire.cornering_stiffness(wheel.axle_tire(params.wheels), w)
     return c[0] + c[1], c[2] + c[3]
 
 
+def axle_cornering_stiffness(params: VehicleParams):
+    """Effective front and rear axle cornering stiffness [N/rad]: the tyres'
+    (:func:`tyre_cornering_stiffness`) with the lateral-force compliance steer.
+
+    Returns:
+        ``(C_f,eff, C_r,eff)``.
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> cf, cr = axle_cornering_stiffness(default_car())
+    """
+    cf, cr = tyre_cornering_stiffness(params)
+    st = params.steering
+    return cf / (1.0 + cf * st.compliance_steer_front), cr / (1.0 - cr * st.compliance_steer_rear)
+
+
+def roll_steer_gradient(params: VehicleParams):
+    """Understeer from roll steer, ``(eps_f + eps_r) m (h_cg - h_r) / K_phi`` [rad per m/s^2]."""
+    susp = params.suspension
+    length = params.a + params.b
+    h_r = (susp.h_rc_front * params.b + susp.h_rc_rear * params.a) / length
+    kf, kr = suspension.axle_roll_stiffness(susp)
+    roll_gradient = params.mass * (params.h_cg - h_r) / (kf + kr)
+    return (params.steering.roll_steer_front + params.steering.roll_steer_rear) * roll_gradient
+
+
 def understeer_gradient(params: VehicleParams):
-    """Linear understeer gradient ``K_us = (m / L) (b / C_f - a / C_r)`` [rad per m/s^2].
+    """Linear understeer gradient ``K_us`` [rad per m/s^2] (module docstring).
 
     Positive: understeer; negative: oversteer.
     """
     cf, cr = axle_cornering_stiffness(params)
     wheelbase = params.a + params.b
-    return params.mass / wheelbase * (params.b / cf - params.a / cr)
+    tyres = params.mass / wheelbase * (params.b / cf - params.a / cr)
+    return tyres + roll_steer_gradient(params)
 
 
 def understeer_gradient_deg_per_g(params: VehicleParams):

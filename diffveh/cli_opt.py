@@ -219,7 +219,9 @@ def _resolve_optimise_args(args):
 
     names = None
     if args.params is not None:
-        names = check_names([n for n in args.params.split(",") if n.strip()], flag="--params")
+        names = check_names(
+            [n for n in args.params.split(",") if n.strip()], allow_extra=True, flag="--params"
+        )
     if args.steps < 0:
         raise ValueError(f"--steps {args.steps}: expected a non-negative number of steps")
     if args.lr is not None and not args.lr > 0:

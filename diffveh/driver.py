@@ -26,7 +26,7 @@ car weighs 1000 kg) by a skill multiplier; 1.0 is perfect knowledge.
 
 Longitudinal law (thesis eq. 3.11): ``t = tanh(k_u e_u^3)``, ``e_u = v_target - u``, with
 ``k_u = 0.2 s^3/m^3``; t > 0 is throttle through the engine map in the current gear, t < 0 brake
-through the maximum brake torque and bias (:func:`diffveh.powertrain.pedal_torques`).
+through the maximum brake torque and bias (:func:`diffveh.vehicle.pedal_torques`).
 """
 
 from __future__ import annotations
@@ -53,8 +53,11 @@ class InternalModel:
         mass: () [kg] believed mass.
         a: () [m] believed CG to front axle distance.
         b: () [m] believed CG to rear axle distance.
-        c_front: () [N/rad] believed front axle cornering stiffness.
-        c_rear: () [N/rad] believed rear axle cornering stiffness.
+        c_front: () [N/rad] believed effective front axle cornering stiffness (with
+            compliance steer, :func:`diffveh.bicycle.axle_cornering_stiffness`).
+        c_rear: () [N/rad] believed effective rear axle cornering stiffness.
+        roll_steer: () [rad per m/s^2] believed understeer from roll steer
+            (:func:`diffveh.bicycle.roll_steer_gradient`).
     """
 
     mass: float
@@ -62,10 +65,13 @@ class InternalModel:
     b: float
     c_front: float
     c_rear: float
+    roll_steer: float
 
     def understeer_gradient(self):
-        """() [rad per m/s^2] ``K_us,int = (m / L)(b / C_f - a / C_r)``."""
-        return self.mass / (self.a + self.b) * (self.b / self.c_front - self.a / self.c_rear)
+        """() [rad per m/s^2] ``K_us,int = (m / L)(b / C_f - a / C_r) + roll steer``, the
+        linear model's (:func:`diffveh.bicycle.understeer_gradient`)."""
+        tyres = self.mass / (self.a + self.b) * (self.b / self.c_front - self.a / self.c_rear)
+        return tyres + self.roll_steer
 
 
 @jax.tree_util.register_dataclass
@@ -143,13 +149,20 @@ def internal_model(vehicle, skill=1.0, multipliers: dict | None = None) -> Inter
     """
     cf, cr = bicycle.axle_cornering_stiffness(vehicle)
     mult = {"mass": skill, **(multipliers or {})}
-    unknown = set(mult) - {"mass", "a", "b", "c_front", "c_rear"}
+    unknown = set(mult) - {"mass", "a", "b", "c_front", "c_rear", "roll_steer"}
     if unknown:
         raise ValueError(
             f"internal model multipliers: unknown key(s) {sorted(unknown)}; expected "
-            "mass, a, b, c_front, c_rear"
+            "mass, a, b, c_front, c_rear, roll_steer"
         )
-    true = {"mass": vehicle.mass, "a": vehicle.a, "b": vehicle.b, "c_front": cf, "c_rear": cr}
+    true = {
+        "mass": vehicle.mass,
+        "a": vehicle.a,
+        "b": vehicle.b,
+        "c_front": cf,
+        "c_rear": cr,
+        "roll_steer": bicycle.roll_steer_gradient(vehicle),
+    }
     return InternalModel(**{k: v * mult.get(k, 1.0) for k, v in true.items()})
 
 
@@ -165,7 +178,7 @@ def make_driver(vehicle, skill=1.0, multipliers: dict | None = None, **gains) ->
         "speed_gain": 0.2,
         "preview_base": 5.0,
         "preview_time": 0.5,
-        "max_steer": vehicle.max_steer,
+        "max_steer": vehicle.steering.max_steer,
     }
     unknown = set(gains) - set(defaults)
     if unknown:

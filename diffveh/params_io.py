@@ -8,6 +8,7 @@ from the base preset named by ``preset`` (default ``"default"``). Example::
     mass_kg = 1250.0
     cg_height_m = 0.52
     roll_front_share = 0.65       # sets the anti-roll bars, keeping the total roll stiffness
+    weight_front_share = 0.52     # moves the mass centre at fixed wheelbase (b / L)
     tire_set = "S1"               # Pacejka '89 set by name ...
     tire_a3 = 1700.0              # ... with single coefficients overridden (formula units)
 
@@ -36,11 +37,18 @@ import numpy as np
 
 from diffveh import presets, tire
 from diffveh.output import write_new_text
-from diffveh.vehicle import VehicleParams, with_roll_front_share
+from diffveh.vehicle import (
+    VehicleParams,
+    get_field,
+    replace_fields,
+    with_roll_front_share,
+    with_weight_front_share,
+)
 
 __all__ = ["FIELDS", "get_vehicle", "load_vehicle_toml", "save_vehicle_toml", "vehicle_to_toml"]
 
 _RPM = 2.0 * math.pi / 60.0
+_DEG_PER_KN = math.pi / 180.0 / 1000.0  # deg/kN -> rad/N
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,11 +169,61 @@ FIELDS: tuple[_Field, ...] = (
         lo_open=True,
         hi_open=True,
     ),
+    # Balance levers (diffveh.steering, diffveh.wheel; docs/physics.md "Balance levers").
+    _f(
+        "roll_steer_front",
+        "roll_steer_front",
+        -0.3,
+        0.3,
+        "front roll steer, + = understeer [rad/rad]",
+    ),
+    _f(
+        "roll_steer_rear", "roll_steer_rear", -0.3, 0.3, "rear roll steer, + = understeer [rad/rad]"
+    ),
+    _f(
+        "compliance_steer_front_deg_per_kn",
+        "compliance_steer_front",
+        -0.5,
+        0.5,
+        "front lateral-force compliance steer, + = understeer",
+        factor=_DEG_PER_KN,
+    ),
+    _f(
+        "compliance_steer_rear_deg_per_kn",
+        "compliance_steer_rear",
+        -0.5,
+        0.5,
+        "rear lateral-force compliance steer, + = understeer",
+        factor=_DEG_PER_KN,
+    ),
+    _f(
+        "cornering_scale_front",
+        "cornering_scale_front",
+        0.5,
+        2.0,
+        "front cornering-stiffness scale",
+    ),
+    _f("cornering_scale_rear", "cornering_scale_rear", 0.5, 2.0, "rear cornering-stiffness scale"),
+    _f(
+        "relaxation_length_lateral_m",
+        "relaxation_length_lateral",
+        0.05,
+        3.0,
+        "lateral tyre relaxation length",
+    ),
+    _f(
+        "relaxation_length_longitudinal_m",
+        "relaxation_length_longitudinal",
+        0.05,
+        3.0,
+        "longitudinal tyre relaxation length",
+    ),
+    _f("carcass_damping_s", "carcass_damping", 0.0, 0.02, "tyre carcass damping / stiffness"),
 )
 _BY_KEY = {f.key: f for f in FIELDS}
 _TIRE_FIELDS = tuple(f.name for f in dataclasses.fields(tire.TireParams))
 _TIRE_KEYS = {f"tire_{name}": name for name in _TIRE_FIELDS}
-_SPECIAL = ("preset", "tire_set", "roll_front_share")
+_SPECIAL = ("preset", "tire_set", "roll_front_share", "weight_front_share")
 
 
 def _bad(path, key, expected, got) -> ValueError:
@@ -216,9 +274,9 @@ def _params_from_table(table: dict, path) -> VehicleParams:
     for key, value in table.items():
         if key in _BY_KEY:
             changes[_BY_KEY[key].field] = _checked(path, _BY_KEY[key], value)
-    params = dataclasses.replace(params, **changes)
+    params = replace_fields(params, **changes)
 
-    tp = params.tire
+    tp = params.wheels.tire
     if "tire_set" in table:
         try:
             tp = tire.load_tire_set(_string(path, "tire_set", table["tire_set"]))
@@ -231,9 +289,15 @@ def _params_from_table(table: dict, path) -> VehicleParams:
             if not math.isfinite(x):
                 raise _bad(path, key, "a finite number (formula units)", table[key])
             overrides[name] = jnp.asarray(x, dtype=float)
-    params = dataclasses.replace(params, tire=dataclasses.replace(tp, **overrides))
+    params = replace_fields(params, tire=dataclasses.replace(tp, **overrides))
 
     _check_consistency(params, path, table)
+    if "weight_front_share" in table:
+        share = _number(path, "weight_front_share", table["weight_front_share"], "a number")
+        try:
+            params = with_weight_front_share(params, share)
+        except ValueError as err:
+            raise ValueError(f"{path}: key 'weight_front_share': {err}") from None
     if "roll_front_share" in table:
         share = _number(path, "roll_front_share", table["roll_front_share"], "a number in (0, 1)")
         try:
@@ -245,8 +309,8 @@ def _params_from_table(table: dict, path) -> VehicleParams:
 
 def _check_consistency(params: VehicleParams, path, table) -> None:
     """Cross-field checks that single-key ranges cannot express."""
-    speeds = np.asarray(params.engine_speeds)
-    torques = np.asarray(params.engine_torques)
+    speeds = np.asarray(params.powertrain.engine_speeds)
+    torques = np.asarray(params.powertrain.engine_torques)
     if speeds.size < 2 or np.any(np.diff(speeds) <= 0):
         raise _bad(
             path,
@@ -260,8 +324,8 @@ def _check_consistency(params: VehicleParams, path, table) -> None:
             f"of the same length, got {speeds.size} and {torques.size}"
         )
     for key, h in (
-        ("roll_centre_height_front_m", params.h_rc_front),
-        ("roll_centre_height_rear_m", params.h_rc_rear),
+        ("roll_centre_height_front_m", params.suspension.h_rc_front),
+        ("roll_centre_height_rear_m", params.suspension.h_rc_rear),
     ):
         if float(h) >= float(params.h_cg):
             raise _bad(
@@ -320,13 +384,13 @@ def vehicle_to_toml(params: VehicleParams, title: str = "diffveh vehicle paramet
     """TOML text of a parameter set (every key; round-trips through :func:`load_vehicle_toml`)."""
     lines = [f"# {title}", "# SI units (engine speeds in rpm); the unit is part of each key.", ""]
     lines.append('preset = "default"  # base for any key missing from this file')
-    set_name, diff = _tire_set_of(params.tire)
+    set_name, diff = _tire_set_of(params.wheels.tire)
     lines.append(f'tire_set = "{set_name}"  # Pacejka 89 coefficient set (diffveh.tire)')
     for name, value in diff.items():
         lines.append(f"tire_{name} = {_fmt(value)}  # override of set {set_name}")
     lines.append("")
     for spec in FIELDS:
-        value = np.asarray(getattr(params, spec.field), dtype=float) / spec.factor
+        value = np.asarray(get_field(params, spec.field), dtype=float) / spec.factor
         lines.append(f"# {spec.doc}")
         if spec.array:
             lines.append(f"{spec.key} = [{', '.join(_fmt(v) for v in value.ravel())}]")

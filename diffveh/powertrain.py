@@ -12,34 +12,29 @@
   gives softmax weights over the gears instead of the hard index.
 * Drive torque is split between the axles by ``drive_front_share`` and equally between the
   wheels of an axle (open differential, no torque vectoring).
-* Brakes: pedal ``b`` in [0, 1] gives the total torque ``b * brake_torque_max``, split front /
-  rear by ``brake_bias_front`` and equally left / right. Brake torques are magnitudes; the
-  vehicle model applies them against the wheel's rotation (smooth sign).
+* Brakes are their own subsystem (:mod:`diffveh.brakes`); the one-pedal split into throttle
+  and brake is :func:`diffveh.vehicle.pedal_torques`.
 
 All functions are pure and work on one car (vmap for batches).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import dataclasses
 
 import jax
 import jax.numpy as jnp
 
-from diffveh.safe import smooth_clip, smooth_relu
+from diffveh.safe import smooth_relu
 from diffveh.suspension import per_wheel
-
-if TYPE_CHECKING:  # pragma: no cover
-    from diffveh.vehicle import VehicleParams
 
 __all__ = [
     "RPM_TO_RAD_S",
-    "brake_torques",
+    "PowertrainParams",
     "drive_torques",
     "engine_speed",
     "engine_torque",
     "gear_top_speeds",
-    "pedal_torques",
     "select_gear",
     "smooth_gear_weights",
     "wheel_torque_per_gear",
@@ -49,11 +44,37 @@ RPM_TO_RAD_S = 2.0 * jnp.pi / 60.0
 """Conversion factor rpm -> rad/s."""
 
 
-def engine_torque(params: VehicleParams, engine_speed_rad_s):
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class PowertrainParams:
+    """Engine, gearbox and driveline (a pytree of float leaves, SI units).
+
+    Attributes:
+        engine_speeds: (n_map,) [rad/s] engine speeds of the full-load map, increasing.
+        engine_torques: (n_map,) [N m] full-load engine torque at those speeds.
+        engine_min_speed: () [rad/s] engine speed held while the clutch slips (launch).
+        shift_speed: () [rad/s] engine speed at which the speed-based gear choice shifts up.
+        gear_ratios: (n_gears,) [-] gearbox ratios, engine / gearbox-output speed, decreasing.
+        final_drive: () [-] final-drive ratio, gearbox-output / wheel speed.
+        driveline_efficiency: () [-] torque efficiency engine -> wheels, in (0, 1].
+        drive_front_share: () [-] share of the drive torque to the front axle (0 = RWD).
+    """
+
+    engine_speeds: jax.Array
+    engine_torques: jax.Array
+    engine_min_speed: float
+    shift_speed: float
+    gear_ratios: jax.Array
+    final_drive: float
+    driveline_efficiency: float
+    drive_front_share: float
+
+
+def engine_torque(params: PowertrainParams, engine_speed_rad_s):
     """Full-load engine torque at an engine speed [N m] (linear interpolation of the map).
 
     Args:
-        params: vehicle parameters (``engine_speeds`` [rad/s], ``engine_torques`` [N m]).
+        params: powertrain parameters (``engine_speeds`` [rad/s], ``engine_torques`` [N m]).
         engine_speed_rad_s: [rad/s] engine speed; below ``engine_min_speed`` it is held there
             (slipping clutch); above the last map point the torque is 0 (rev limiter).
 
@@ -62,7 +83,7 @@ def engine_torque(params: VehicleParams, engine_speed_rad_s):
 
     Example:
         >>> from diffveh.presets import default_car
-        >>> float(engine_torque(default_car(), 3000 * RPM_TO_RAD_S))  # Chrono sedan: 370 N m
+        >>> float(engine_torque(default_car().powertrain, 3000 * RPM_TO_RAD_S))  # Chrono: 370 N m
         370.0
     """
     omega = jnp.maximum(engine_speed_rad_s, params.engine_min_speed)
@@ -70,16 +91,16 @@ def engine_torque(params: VehicleParams, engine_speed_rad_s):
     return jnp.where(omega > params.engine_speeds[-1], 0.0, torque)
 
 
-def _driven_share(params: VehicleParams):
+def _driven_share(params: PowertrainParams):
     """(4,) fraction of the axle drive torque each wheel gets (sums to 1)."""
     return 0.5 * per_wheel(params.drive_front_share, 1.0 - params.drive_front_share)
 
 
-def engine_speed(params: VehicleParams, omega_wheels, gear_ratio):
+def engine_speed(params: PowertrainParams, omega_wheels, gear_ratio):
     """Engine speed [rad/s] from the wheel speeds: driven-wheel mean * ratio * final drive.
 
     Args:
-        params: vehicle parameters.
+        params: powertrain parameters.
         omega_wheels: (4,) [rad/s] wheel spin rates FL, FR, RL, RR.
         gear_ratio: gearbox ratio(s) [-] (a scalar or an array of all gears).
     """
@@ -87,16 +108,20 @@ def engine_speed(params: VehicleParams, omega_wheels, gear_ratio):
     return omega_driven * gear_ratio * params.final_drive
 
 
-def gear_top_speeds(params: VehicleParams):
+def gear_top_speeds(params: PowertrainParams, wheel_radius):
     """Road speed at the shift engine speed in each gear [m/s] (no wheel slip).
+
+    Args:
+        params: powertrain parameters.
+        wheel_radius: [m] rolling radius of the driven wheels.
 
     Returns:
         (n_gears,) [m/s], increasing for decreasing ratios.
     """
-    return params.shift_speed * params.wheel_radius / (params.gear_ratios * params.final_drive)
+    return params.shift_speed * wheel_radius / (params.gear_ratios * params.final_drive)
 
 
-def select_gear(params: VehicleParams, speed_mps):
+def select_gear(params: PowertrainParams, wheel_radius, speed_mps):
     """Gear index (0-based) by speed: the first gear whose top speed exceeds the speed.
 
     Above the top speed of the last gear the last gear is kept. Piecewise constant (no
@@ -104,15 +129,17 @@ def select_gear(params: VehicleParams, speed_mps):
 
     Example:
         >>> from diffveh.presets import default_car
-        >>> int(select_gear(default_car(), 5.0)), int(select_gear(default_car(), 30.0))
+        >>> p = default_car()
+        >>> pt, r = p.powertrain, p.wheels.wheel_radius
+        >>> int(select_gear(pt, r, 5.0)), int(select_gear(pt, r, 30.0))
         (0, 2)
     """
-    tops = gear_top_speeds(params)
+    tops = gear_top_speeds(params, wheel_radius)
     index = jnp.sum(jnp.asarray(speed_mps)[..., None] >= tops, axis=-1)
     return jnp.minimum(index, tops.shape[-1] - 1)
 
 
-def smooth_gear_weights(params: VehicleParams, speed_mps, width_mps: float = 0.5):
+def smooth_gear_weights(params: PowertrainParams, wheel_radius, speed_mps, width_mps: float = 0.5):
     """Softmax weights over the gears (a smooth :func:`select_gear`), summing to 1.
 
     Gear ``g`` is meant for the speed band ``[top_{g-1}, top_g]`` (``top_{-1} = -inf``, the
@@ -121,14 +148,15 @@ def smooth_gear_weights(params: VehicleParams, speed_mps, width_mps: float = 0.5
     widths from the band edges), at a shift speed the two neighbours share 50/50.
 
     Args:
-        params: vehicle parameters.
+        params: powertrain parameters.
+        wheel_radius: [m] rolling radius of the driven wheels.
         speed_mps: [m/s] road speed (scalar).
         width_mps: [m/s] transition width (temperature of the softmax).
 
     Returns:
         (n_gears,) weights.
     """
-    tops = gear_top_speeds(params)
+    tops = gear_top_speeds(params, wheel_radius)
     far = jnp.zeros_like(tops[:1]) + 1e9
     lo = jnp.concatenate([-far, tops[:-1]])
     hi = jnp.concatenate([tops[:-1], far])
@@ -136,11 +164,11 @@ def smooth_gear_weights(params: VehicleParams, speed_mps, width_mps: float = 0.5
     return jax.nn.softmax(-distance / width_mps)
 
 
-def wheel_torque_per_gear(params: VehicleParams, omega_wheels):
+def wheel_torque_per_gear(params: PowertrainParams, omega_wheels):
     """Total full-throttle wheel torque [N m] available in each gear at the current speeds.
 
     Args:
-        params: vehicle parameters.
+        params: powertrain parameters.
         omega_wheels: (4,) [rad/s] wheel spin rates.
 
     Returns:
@@ -152,12 +180,19 @@ def wheel_torque_per_gear(params: VehicleParams, omega_wheels):
 
 
 def drive_torques(
-    params: VehicleParams, throttle, omega_wheels, speed_mps, smooth: bool = False, gear=None
+    params: PowertrainParams,
+    wheel_radius,
+    throttle,
+    omega_wheels,
+    speed_mps,
+    smooth: bool = False,
+    gear=None,
 ):
     """Drive torque per wheel [N m] for a throttle in [0, 1] in the gear chosen by speed.
 
     Args:
-        params: vehicle parameters.
+        params: powertrain parameters.
+        wheel_radius: [m] rolling radius of the driven wheels (sets the gear's speed band).
         throttle: [-] fraction of the full-load torque at the current engine speed (clipped
             to [0, 1]).
         omega_wheels: (4,) [rad/s] wheel spin rates (set the engine speed).
@@ -174,51 +209,13 @@ def drive_torques(
         >>> import jax.numpy as jnp
         >>> from diffveh.presets import default_car
         >>> p = default_car()
-        >>> tau = drive_torques(p, 1.0, jnp.full(4, 20.0 / 0.344), 20.0)  # rear wheels only
+        >>> tau = drive_torques(p.powertrain, 0.344, 1.0, jnp.full(4, 20.0 / 0.344), 20.0)
     """
     per_gear = wheel_torque_per_gear(params, omega_wheels)
     if gear is not None:
         total = per_gear[gear]
     elif smooth:
-        total = jnp.sum(smooth_gear_weights(params, speed_mps) * per_gear)
+        total = jnp.sum(smooth_gear_weights(params, wheel_radius, speed_mps) * per_gear)
     else:
-        total = per_gear[select_gear(params, speed_mps)]
+        total = per_gear[select_gear(params, wheel_radius, speed_mps)]
     return jnp.clip(throttle, 0.0, 1.0) * total * _driven_share(params)
-
-
-def brake_torques(params: VehicleParams, brake):
-    """Brake torque magnitude per wheel [N m] for a pedal in [0, 1] (clipped), with the bias.
-
-    Front wheels get ``brake * T_max * bias / 2`` each, rear wheels
-    ``brake * T_max * (1 - bias) / 2``.
-
-    Example:
-        >>> from diffveh.presets import default_car
-        >>> tau = brake_torques(default_car(), 1.0)  # sums to brake_torque_max
-    """
-    bias = per_wheel(params.brake_bias_front, 1.0 - params.brake_bias_front)
-    return jnp.clip(brake, 0.0, 1.0) * params.brake_torque_max * 0.5 * bias
-
-
-def pedal_torques(
-    params: VehicleParams, pedal, omega_wheels, speed_mps, smooth: bool = False, gear=None
-):
-    """Map one pedal signal t in [-1, 1] (SPEC section 6) to drive and brake torques per wheel.
-
-    ``t > 0`` is throttle, ``t < 0`` brake (fraction of the maximum brake torque). With
-    ``smooth=True`` the split is smooth (smooth_clip of width 1e-3) and the gear choice too;
-    ``gear`` (0-based index) selects a gear explicitly.
-
-    Returns:
-        ``(drive_torque, brake_torque)``, each (4,) [N m].
-    """
-    if smooth:
-        throttle = smooth_clip(pedal, 0.0, 1.0, 1e-3)
-        brake = smooth_clip(-pedal, 0.0, 1.0, 1e-3)
-    else:
-        throttle = jnp.clip(pedal, 0.0, 1.0)
-        brake = jnp.clip(-pedal, 0.0, 1.0)
-    return (
-        drive_torques(params, throttle, omega_wheels, speed_mps, smooth=smooth, gear=gear),
-        brake_torques(params, brake),
-    )

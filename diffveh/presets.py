@@ -59,8 +59,14 @@ import math
 
 import jax.numpy as jnp
 
+from diffveh.brakes import BrakeParams
+from diffveh.powertrain import PowertrainParams
+from diffveh.resistance import ResistanceParams
+from diffveh.steering import SteeringParams
+from diffveh.suspension import SuspensionParams
 from diffveh.tire import load_tire_set
 from diffveh.vehicle import VehicleParams, with_roll_front_share
+from diffveh.wheel import WheelParams
 
 __all__ = [
     "DEFAULT_ROLL_FRONT_SHARE",
@@ -77,8 +83,20 @@ __all__ = [
 
 _RPM = 2.0 * math.pi / 60.0
 
-TOTAL_ROLL_STIFFNESS_NM_PER_RAD = 100_000.0
+_DEG_PER_KN = math.pi / 180.0 / 1000.0  # deg/kN -> rad/N
+
+TOTAL_ROLL_STIFFNESS_NM_PER_RAD = 85_000.0
 """Total roll stiffness of the presets [N m/rad] (chosen; see the module docstring)."""
+ROLL_STEER_FRONT = 0.08
+"""Front roll understeer [rad/rad] (chosen; module docstring)."""
+ROLL_STEER_REAR = 0.04
+"""Rear roll understeer [rad/rad] (chosen; module docstring)."""
+COMPLIANCE_STEER_FRONT_DEG_PER_KN = 0.10
+"""Front lateral-force compliance understeer [deg/kN] (chosen; module docstring)."""
+COMPLIANCE_STEER_REAR_DEG_PER_KN = 0.05
+"""Rear lateral-force compliance understeer [deg/kN] (chosen; module docstring)."""
+CORNERING_SCALE_REAR = 1.10
+"""Rear cornering-stiffness scale [-] (chosen; module docstring)."""
 DEFAULT_ROLL_FRONT_SHARE = 0.55
 UNDERSTEER_ROLL_FRONT_SHARE = 0.75
 OVERSTEER_ROLL_FRONT_SHARE = 0.28
@@ -130,34 +148,55 @@ def _base_car(front_share: float) -> VehicleParams:
         i_zz=f(1791.5995300122856),  # CommonRoad I_z [kg m^2]
         a=f(1.1561957064),  # CommonRoad a [m]
         b=f(1.4227170936),  # CommonRoad b [m]
-        track_front=f(t_f),
-        track_rear=f(t_r),
         h_cg=f(0.5748689544),  # CommonRoad h_cg [m]
-        h_rc_front=f(0.08),  # typical [m]
-        h_rc_rear=f(0.12),  # typical [m]
-        k_spring_front=f(k_f),
-        k_spring_rear=f(k_r),
-        c_damper_front=f(1786.2441002440723),  # CommonRoad K_sdf [N s/m]
-        c_damper_rear=f(1649.0833034887382),  # CommonRoad K_sdr [N s/m]
-        k_arb_front=f(0.5 * arb_total),
-        k_arb_rear=f(0.5 * arb_total),
-        wheel_radius=f(0.344),  # CommonRoad R_w [m]
-        wheel_inertia=f(1.7),  # CommonRoad I_y_w [kg m^2]
-        tire=load_tire_set("S1"),
-        engine_speeds=f([rpm * _RPM for rpm, _ in _ENGINE_MAP_RPM_NM]),
-        engine_torques=f([nm for _, nm in _ENGINE_MAP_RPM_NM]),
-        engine_min_speed=f(1000.0 * _RPM),
-        shift_speed=f(6000.0 * _RPM),
-        gear_ratios=f([1.0 / g for g in _CHRONO_GEARS]),
-        final_drive=f(1.0 / _CHRONO_CONICAL_GEAR),
-        driveline_efficiency=f(0.90),  # typical
-        drive_front_share=f(0.0),  # rear-wheel drive (Chrono sedan driveline)
-        brake_torque_max=f(5000.0),  # chosen, see docstring [N m]
-        brake_bias_front=f(0.77),  # ideal at 1 g for this car
-        drag_area=f(0.63),  # typical [m^2]
-        air_density=f(1.2),  # [kg/m^3]
-        rolling_resistance=f(0.010),  # typical
-        max_steer=f(math.radians(25.0)),  # Chrono sedan maximum steering angle
+        suspension=SuspensionParams(
+            track_front=f(t_f),
+            track_rear=f(t_r),
+            h_rc_front=f(0.08),  # typical [m]
+            h_rc_rear=f(0.12),  # typical [m]
+            k_spring_front=f(k_f),
+            k_spring_rear=f(k_r),
+            c_damper_front=f(1786.2441002440723),  # CommonRoad K_sdf [N s/m]
+            c_damper_rear=f(1649.0833034887382),  # CommonRoad K_sdr [N s/m]
+            k_arb_front=f(0.5 * arb_total),
+            k_arb_rear=f(0.5 * arb_total),
+        ),
+        steering=SteeringParams(
+            max_steer=f(math.radians(25.0)),  # Chrono sedan maximum steering angle
+            roll_steer_front=f(ROLL_STEER_FRONT),  # chosen, see docstring [rad/rad]
+            roll_steer_rear=f(ROLL_STEER_REAR),
+            compliance_steer_front=f(COMPLIANCE_STEER_FRONT_DEG_PER_KN * _DEG_PER_KN),
+            compliance_steer_rear=f(COMPLIANCE_STEER_REAR_DEG_PER_KN * _DEG_PER_KN),
+        ),
+        wheels=WheelParams(
+            tire=load_tire_set("S1"),
+            cornering_scale_front=f(1.0),
+            cornering_scale_rear=f(CORNERING_SCALE_REAR),
+            wheel_radius=f(0.344),  # CommonRoad R_w [m]
+            wheel_inertia=f(1.7),  # CommonRoad I_y_w [kg m^2]
+            relaxation_length_lateral=f(0.5),  # typical [m]
+            relaxation_length_longitudinal=f(0.25),  # typical [m]
+            carcass_damping=f(0.004),  # chosen [s]
+        ),
+        powertrain=PowertrainParams(
+            engine_speeds=f([rpm * _RPM for rpm, _ in _ENGINE_MAP_RPM_NM]),
+            engine_torques=f([nm for _, nm in _ENGINE_MAP_RPM_NM]),
+            engine_min_speed=f(1000.0 * _RPM),
+            shift_speed=f(6000.0 * _RPM),
+            gear_ratios=f([1.0 / g for g in _CHRONO_GEARS]),
+            final_drive=f(1.0 / _CHRONO_CONICAL_GEAR),
+            driveline_efficiency=f(0.90),  # typical
+            drive_front_share=f(0.0),  # rear-wheel drive (Chrono sedan driveline)
+        ),
+        brakes=BrakeParams(
+            brake_torque_max=f(5000.0),  # chosen, see docstring [N m]
+            brake_bias_front=f(0.77),  # ideal at 1 g for this car
+        ),
+        resistance=ResistanceParams(
+            drag_area=f(0.63),  # typical [m^2]
+            air_density=f(1.2),  # [kg/m^3]
+            rolling_resistance=f(0.010),  # typical
+        ),
     )
     return with_roll_front_share(params, front_share)
 

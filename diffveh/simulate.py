@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 
 from diffveh import driver as drv
-from diffveh import integrate, powertrain, vehicle
+from diffveh import integrate, vehicle
 from diffveh import speed_profile as sp
 from diffveh.safe import smooth_abs, smooth_max
 from diffveh.track import Track, interpolate
@@ -309,7 +309,7 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
             "pitch": st.car.theta,
             "fz": out.fz,
             "utilisation": out.utilisation,
-            "gear": powertrain.select_gear(vehicle_params, st.car.u) + 1,
+            "gear": vehicle.select_gear(vehicle_params, st.car.u) + 1,
             "off_track": excess > 0,
             "active": ~c["done"],
         }

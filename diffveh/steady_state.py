@@ -188,7 +188,7 @@ def _path_error(car: VehicleState, radius):
 
 
 def _drive_split(params: VehicleParams, total_torque):
-    front = params.drive_front_share
+    front = params.powertrain.drive_front_share
     return total_torque * 0.5 * per_wheel(front, 1.0 - front)
 
 
@@ -203,9 +203,10 @@ def _rig_controls(s: _RigState, params: VehicleParams, cfg: SteadyStateConfig, u
     kappa_err = kappa_ref - psi_dot / u
     wheelbase = params.a + params.b
     steer = wheelbase * kappa_ref + cfg.steer_kp_m * kappa_err + s.steer_int
-    steer = smooth_clip(steer, -params.max_steer, params.max_steer, 1e-3)
+    steer = smooth_clip(steer, -params.steering.max_steer, params.steering.max_steer, 1e-3)
     e_u = u_t - car.u
-    total = params.wheel_radius * (params.mass * (cfg.speed_kp * e_u + du_t) + s.speed_int)
+    r_w = params.wheels.wheel_radius
+    total = r_w * (params.mass * (cfg.speed_kp * e_u + du_t) + s.speed_int)
     controls = Controls(
         steer=steer,
         drive_torque=_drive_split(params, total) * _traction_control(car, params, psi_dot, cfg),
@@ -221,9 +222,10 @@ def _traction_control(car: VehicleState, params: VehicleParams, psi_dot, cfg):
     The rig drives the wheels with torque directly (no engine, hence no rev limiter), so an
     unloaded inner driven wheel would otherwise spin up without bound at the limit.
     """
-    geom_y = 0.5 * per_wheel(params.track_front, params.track_rear, left_right_sign=True)
+    susp = params.suspension
+    geom_y = 0.5 * per_wheel(susp.track_front, susp.track_rear, left_right_sign=True)
     vx = car.u - psi_dot * geom_y
-    kappa = (car.omega * params.wheel_radius - vx) / jnp.sqrt(vx * vx + 1.0)
+    kappa = (car.omega * params.wheels.wheel_radius - vx) / jnp.sqrt(vx * vx + 1.0)
     ratio = smooth_relu(kappa, 1e-4) / cfg.traction_slip
     return 1.0 / (1.0 + ratio**4)
 
@@ -254,8 +256,9 @@ def _rig_rhs(params: VehicleParams, cfg: SteadyStateConfig, speed_fn):
 def _initial_rig_state(params: VehicleParams, radius, speed) -> _RigState:
     car = vehicle.static_state(params, speed)
     car = dataclasses.replace(car, r=car.u / radius)
-    resist = 0.5 * params.air_density * params.drag_area * speed**2
-    resist = resist + params.rolling_resistance * params.mass * GRAVITY_MPS2
+    res = params.resistance
+    resist = 0.5 * res.air_density * res.drag_area * speed**2
+    resist = resist + res.rolling_resistance * params.mass * GRAVITY_MPS2
     ay = speed**2 / radius
     steer0 = bicycle.understeer_gradient(params) * ay
     return _RigState(car=car, steer_int=jnp.asarray(steer0), speed_int=jnp.asarray(resist))
@@ -402,7 +405,7 @@ def _hold_steer(params, steer, speed, dt, n_steps: int, method: str):
     def rhs(y, t):
         car, speed_int = y
         e_u = speed - car.u
-        total = params.wheel_radius * (params.mass * e_u + speed_int)
+        total = params.wheels.wheel_radius * (params.mass * e_u + speed_int)
         controls = Controls(
             steer=steer, drive_torque=_drive_split(params, total), brake_torque=jnp.zeros(4)
         )

@@ -43,19 +43,16 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
 
 from diffveh.safe import smooth_relu
 
-if TYPE_CHECKING:  # pragma: no cover
-    from diffveh.vehicle import VehicleParams
-
 __all__ = [
     "GRAVITY_MPS2",
     "CornerGeometry",
+    "SuspensionParams",
     "axle_roll_stiffness",
     "corner_deflection",
     "corner_deflection_rate",
@@ -88,6 +85,36 @@ def per_wheel(front, rear, *, left_right_sign: bool = False):
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
+class SuspensionParams:
+    """Suspension parameters per axle (a pytree of float leaves, SI units).
+
+    Attributes:
+        track_front: () [m] front track width t_f.
+        track_rear: () [m] rear track width t_r.
+        h_rc_front: () [m] front roll-centre height h_rf.
+        h_rc_rear: () [m] rear roll-centre height h_rr.
+        k_spring_front: () [N/m] front corner spring rate (at the wheel).
+        k_spring_rear: () [N/m] rear corner spring rate.
+        c_damper_front: () [N s/m] front corner damper coefficient.
+        c_damper_rear: () [N s/m] rear corner damper coefficient.
+        k_arb_front: () [N m/rad] front anti-roll bar as axle roll stiffness (>= 0).
+        k_arb_rear: () [N m/rad] rear anti-roll bar as axle roll stiffness (>= 0).
+    """
+
+    track_front: float
+    track_rear: float
+    h_rc_front: float
+    h_rc_rear: float
+    k_spring_front: float
+    k_spring_rear: float
+    c_damper_front: float
+    c_damper_rear: float
+    k_arb_front: float
+    k_arb_rear: float
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
 class CornerGeometry:
     """Per-corner quantities, wheel order FL, FR, RL, RR (computed from the parameters).
 
@@ -111,21 +138,21 @@ class CornerGeometry:
     static_load: jax.Array
 
 
-def static_corner_loads(params: VehicleParams):
+def static_corner_loads(mass, a, b):
     """Static normal load per corner, thesis eq. 2.23: ``0.5 m g / L * (b, b, a, a)``.
 
     Args:
-        params: vehicle parameters.
+        mass: [kg] vehicle mass.
+        a, b: [m] mass centre to front and rear axle.
 
     Returns:
         (4,) [N] loads FL, FR, RL, RR; they sum to ``m g``.
 
     Example:
-        >>> from diffveh.presets import default_car
-        >>> w = static_corner_loads(default_car())  # about (2957, 2957, 2403, 2403) N
+        >>> w = static_corner_loads(1093.3, 1.156, 1.423)  # about (2957, 2957, 2403, 2403) N
     """
-    wheelbase = params.a + params.b
-    return 0.5 * params.mass * GRAVITY_MPS2 / wheelbase * per_wheel(params.b, params.a)
+    wheelbase = a + b
+    return 0.5 * mass * GRAVITY_MPS2 / wheelbase * per_wheel(b, a)
 
 
 def static_preload(static_load, fz_eps):
@@ -145,24 +172,27 @@ def static_preload(static_load, fz_eps):
     return static_load - fz_eps * fz_eps / (4.0 * static_load)
 
 
-def corner_geometry(params: VehicleParams) -> CornerGeometry:
+def corner_geometry(susp: SuspensionParams, mass, a, b) -> CornerGeometry:
     """Assemble the per-corner arrays from the axle parameters.
 
     Args:
-        params: vehicle parameters.
+        susp: suspension parameters.
+        mass: [kg] vehicle mass.
+        a, b: [m] mass centre to front and rear axle.
 
     Returns:
         The :class:`CornerGeometry` (all fields shape (4,)).
     """
+    params = susp
     tf, tr = params.track_front, params.track_rear
-    x = per_wheel(params.a, -params.b)
+    x = per_wheel(a, -b)
     y = 0.5 * per_wheel(tf, tr, left_right_sign=True)
     k = per_wheel(params.k_spring_front, params.k_spring_rear)
     c = per_wheel(params.c_damper_front, params.c_damper_rear)
     arb = 2.0 * per_wheel(params.k_arb_front / (tf * tf), params.k_arb_rear / (tr * tr))
     h_rc = per_wheel(params.h_rc_front, params.h_rc_rear)
     return CornerGeometry(
-        x=x, y=y, k=k, c=c, arb=arb, h_rc=h_rc, static_load=static_corner_loads(params)
+        x=x, y=y, k=k, c=c, arb=arb, h_rc=h_rc, static_load=static_corner_loads(mass, a, b)
     )
 
 
@@ -221,9 +251,10 @@ def normal_loads(f_susp, f_jack, fz_eps):
 def solve_normal_loads(
     geom: CornerGeometry,
     f_susp,
-    lateral_force_fn: Callable[[jax.Array], jax.Array],
+    lateral_force_fn: Callable,
     n_iter: int,
     fz_eps: float,
+    aux_init=None,
 ):
     """Normal-load / lateral-force fixed point with jacking (SPEC section 3).
 
@@ -238,24 +269,37 @@ def solve_normal_loads(
     Args:
         geom: corner geometry.
         f_susp: (4,) [N] suspension forces (:func:`suspension_forces`).
-        lateral_force_fn: maps (4,) normal loads [N] to (4,) body-frame lateral tyre forces [N].
+        lateral_force_fn: maps (4,) normal loads [N] to (4,) body-frame lateral tyre forces
+            [N]; with ``aux_init`` it maps ``(fz, aux)`` to ``(forces, aux)``, so that
+            other quantities that depend on the tyre forces (the compliance steer) are
+            iterated jointly with the loads.
         n_iter: number of passes (static; 0 gives no jacking).
         fz_eps: [N] smoothing width of the wheel-lift clamp.
+        aux_init: optional pytree, the starting value of the jointly iterated quantities.
 
     Returns:
-        ``(fz, f_jack)``: (4,) normal loads from the final jacking forces and those forces [N].
-        Evaluate the tyres once more at ``fz`` for the forces that go with them.
+        ``(fz, f_jack)``: (4,) normal loads from the final jacking forces and those forces [N]
+        (with ``aux_init``: ``(fz, f_jack, aux)``). Evaluate the tyres once more at ``fz``
+        for the forces that go with them.
     """
+    with_aux = aux_init is not None
 
-    def body(_, f_jack):
+    def body(_, carry):
+        f_jack, aux = carry
         fz = normal_loads(f_susp, f_jack, fz_eps)
-        return jacking_forces(geom, lateral_force_fn(fz))
+        if with_aux:
+            y, aux = lateral_force_fn(fz, aux)
+        else:
+            y = lateral_force_fn(fz)
+        return jacking_forces(geom, y), aux
 
-    f_jack = jax.lax.fori_loop(0, n_iter, body, jnp.zeros_like(f_susp))
-    return normal_loads(f_susp, f_jack, fz_eps), f_jack
+    init = (jnp.zeros_like(f_susp), aux_init if with_aux else jnp.zeros(()))
+    f_jack, aux = jax.lax.fori_loop(0, n_iter, body, init)
+    fz = normal_loads(f_susp, f_jack, fz_eps)
+    return (fz, f_jack, aux) if with_aux else (fz, f_jack)
 
 
-def spring_roll_stiffness(params: VehicleParams):
+def spring_roll_stiffness(params: SuspensionParams):
     """Roll stiffness of the corner springs alone per axle, ``k t^2 / 2`` [N m/rad].
 
     Returns:
@@ -267,7 +311,7 @@ def spring_roll_stiffness(params: VehicleParams):
     )
 
 
-def axle_roll_stiffness(params: VehicleParams):
+def axle_roll_stiffness(params: SuspensionParams):
     """Total roll stiffness per axle, ``K_phi = k t^2 / 2 + K_arb`` [N m/rad].
 
     Returns:

@@ -75,12 +75,20 @@ import math
 import jax
 import jax.numpy as jnp
 
-from diffveh import suspension, tire
-from diffveh.safe import smooth_abs, smooth_sign
-from diffveh.suspension import GRAVITY_MPS2
+from diffveh import brakes as brakes_mod
+from diffveh import powertrain, resistance, steering, suspension, tire, wheel
+from diffveh.brakes import BrakeParams
+from diffveh.powertrain import PowertrainParams
+from diffveh.resistance import ResistanceParams
+from diffveh.safe import smooth_abs, smooth_clip, smooth_sign
+from diffveh.steering import SteeringParams
+from diffveh.suspension import GRAVITY_MPS2, SuspensionParams
+from diffveh.wheel import WheelParams
 
 __all__ = [
+    "FIELD_OWNER",
     "GRAVITY_MPS2",
+    "SUBSYSTEMS",
     "Controls",
     "VehicleConfig",
     "VehicleOutputs",
@@ -90,57 +98,52 @@ __all__ = [
     "controls_from_pedals",
     "derivatives",
     "evaluate",
+    "field_names",
+    "get_field",
     "outputs",
     "overturning_ratio",
+    "pedal_torques",
+    "replace_fields",
     "roll_front_share",
     "roll_gradient",
     "roll_stiffness",
+    "select_gear",
     "static_state",
+    "weight_front_share",
     "wheelbase",
     "with_roll_front_share",
+    "with_weight_front_share",
 ]
 
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class VehicleParams:
-    """Vehicle parameters (a pytree of float leaves, SI units; differentiable and vmappable).
+    """Vehicle parameters: the body, composed with one parameter class per subsystem.
+
+    A pytree of float leaves in SI units (differentiable and vmappable). Every leaf has a
+    name that is unique over the whole car (``k_spring_front``, ``drag_area``, ...), so
+    :func:`get_field` and :func:`replace_fields` address any of them by that flat name, as
+    the TOML files, ``diffveh sweep`` and the optimiser do.
 
     Attributes:
         mass: () [kg] total vehicle mass (all of it treated as sprung).
         i_xx: () [kg m^2] roll moment of inertia about the mass centre.
-        i_yy: () [kg m^2] pitch moment of inertia.
+        i_yy: () [kg m^2] pitch moment of inertia about the mass centre.
         i_zz: () [kg m^2] yaw moment of inertia.
         a: () [m] mass centre to front axle (longitudinal).
         b: () [m] mass centre to rear axle.
-        track_front: () [m] front track width t_f.
-        track_rear: () [m] rear track width t_r.
         h_cg: () [m] mass-centre height above the ground.
-        h_rc_front: () [m] front roll-centre height h_rf.
-        h_rc_rear: () [m] rear roll-centre height h_rr.
-        k_spring_front: () [N/m] front corner spring rate (at the wheel).
-        k_spring_rear: () [N/m] rear corner spring rate.
-        c_damper_front: () [N s/m] front corner damper coefficient.
-        c_damper_rear: () [N s/m] rear corner damper coefficient.
-        k_arb_front: () [N m/rad] front anti-roll bar as axle roll stiffness (>= 0).
-        k_arb_rear: () [N m/rad] rear anti-roll bar as axle roll stiffness (>= 0).
-        wheel_radius: () [m] tyre rolling radius R_w.
-        wheel_inertia: () [kg m^2] spin inertia of one wheel (with its share of the driveline).
-        tire: TireParams pytree, Pacejka '89 coefficients used at all four wheels.
-        engine_speeds: (n_map,) [rad/s] engine speeds of the full-load map, increasing.
-        engine_torques: (n_map,) [N m] full-load engine torque at those speeds.
-        engine_min_speed: () [rad/s] engine speed held while the clutch slips (launch).
-        shift_speed: () [rad/s] engine speed at which the speed-based gear choice shifts up.
-        gear_ratios: (n_gears,) [-] gearbox ratios, engine / gearbox-output speed, decreasing.
-        final_drive: () [-] final-drive ratio, gearbox-output / wheel speed.
-        driveline_efficiency: () [-] torque efficiency engine -> wheels, in (0, 1].
-        drive_front_share: () [-] share of the drive torque to the front axle (0 = RWD).
-        brake_torque_max: () [N m] total brake torque of all four wheels at full pedal.
-        brake_bias_front: () [-] share of the brake torque on the front axle.
-        drag_area: () [m^2] aerodynamic drag area C_d A (may be 0).
-        air_density: () [kg/m^3] air density.
-        rolling_resistance: () [-] rolling-resistance coefficient c_rr (may be 0).
-        max_steer: () [rad] road-wheel steering range (for drivers' smooth limiting).
+        suspension: :class:`~diffveh.suspension.SuspensionParams` (tracks, roll centres,
+            springs, dampers, anti-roll bars).
+        steering: :class:`~diffveh.steering.SteeringParams` (range, roll and compliance
+            steer).
+        wheels: :class:`~diffveh.wheel.WheelParams` (tyre per axle, radius, inertia,
+            relaxation).
+        powertrain: :class:`~diffveh.powertrain.PowertrainParams` (engine map, gears,
+            driveline).
+        brakes: :class:`~diffveh.brakes.BrakeParams` (maximum torque, bias).
+        resistance: :class:`~diffveh.resistance.ResistanceParams` (drag, rolling).
     """
 
     mass: float
@@ -149,40 +152,77 @@ class VehicleParams:
     i_zz: float
     a: float
     b: float
-    track_front: float
-    track_rear: float
     h_cg: float
-    h_rc_front: float
-    h_rc_rear: float
-    k_spring_front: float
-    k_spring_rear: float
-    c_damper_front: float
-    c_damper_rear: float
-    k_arb_front: float
-    k_arb_rear: float
-    wheel_radius: float
-    wheel_inertia: float
-    tire: tire.TireParams
-    engine_speeds: jax.Array
-    engine_torques: jax.Array
-    engine_min_speed: float
-    shift_speed: float
-    gear_ratios: jax.Array
-    final_drive: float
-    driveline_efficiency: float
-    drive_front_share: float
-    brake_torque_max: float
-    brake_bias_front: float
-    drag_area: float
-    air_density: float
-    rolling_resistance: float
-    max_steer: float
+    suspension: SuspensionParams
+    steering: SteeringParams
+    wheels: WheelParams
+    powertrain: PowertrainParams
+    brakes: BrakeParams
+    resistance: ResistanceParams
+
+
+#: The subsystem attributes of :class:`VehicleParams`, in order.
+SUBSYSTEMS = ("suspension", "steering", "wheels", "powertrain", "brakes", "resistance")
+_SUBSYSTEM_TYPES = {
+    "suspension": SuspensionParams,
+    "steering": SteeringParams,
+    "wheels": WheelParams,
+    "powertrain": PowertrainParams,
+    "brakes": BrakeParams,
+    "resistance": ResistanceParams,
+}
+_BODY_FIELDS = ("mass", "i_xx", "i_yy", "i_zz", "a", "b", "h_cg")
+#: flat field name -> owning subsystem attribute ("" for the body's own fields).
+FIELD_OWNER = {
+    **{name: "" for name in _BODY_FIELDS},
+    **{f.name: sub for sub, cls in _SUBSYSTEM_TYPES.items() for f in dataclasses.fields(cls)},
+}
+
+
+def field_names() -> tuple[str, ...]:
+    """Every flat field name of :class:`VehicleParams` (body first, then the subsystems)."""
+    return tuple(FIELD_OWNER)
+
+
+def get_field(params: VehicleParams, name: str):
+    """The leaf ``name`` (a flat field name, e.g. ``"k_spring_front"``) of ``params``.
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> float(get_field(default_car(), "wheel_radius"))
+        0.344
+    """
+    if name not in FIELD_OWNER:
+        raise KeyError(f"unknown vehicle parameter {name!r}")
+    owner = FIELD_OWNER[name]
+    return getattr(getattr(params, owner) if owner else params, name)
+
+
+def replace_fields(params: VehicleParams, **changes) -> VehicleParams:
+    """``params`` with leaves replaced by flat name (differentiable, any owner).
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> p = replace_fields(default_car(), mass=1200.0, drag_area=0.0)
+    """
+    body, per_sub = {}, {}
+    for name, value in changes.items():
+        if name not in FIELD_OWNER:
+            raise KeyError(f"unknown vehicle parameter {name!r}")
+        owner = FIELD_OWNER[name]
+        if owner:
+            per_sub.setdefault(owner, {})[name] = value
+        else:
+            body[name] = value
+    for owner, vals in per_sub.items():
+        body[owner] = dataclasses.replace(getattr(params, owner), **vals)
+    return dataclasses.replace(params, **body)
 
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class VehicleState:
-    """Integrated state of the 10-DOF model (16 scalars + 4 wheel speeds).
+    """Integrated state of the 10-DOF model (12 scalars, 4 wheel speeds, 8 tyre slips).
 
     Attributes:
         x: () [m] world position of the mass centre, east-like axis.
@@ -198,6 +238,10 @@ class VehicleState:
         q: () [rad/s] body pitch rate.
         r: () [rad/s] body yaw rate.
         omega: (4,) [rad/s] wheel spin rates FL, FR, RL, RR (positive rolling forward).
+        slip_lat: (4,) [-] relaxed lateral slip, the tangent of the transient slip angle
+            (:mod:`diffveh.wheel`; steady state ``v_y / |v_x|`` in the wheel frame).
+        slip_long: (4,) [-] relaxed longitudinal slip ratio (steady state
+            ``(omega R - v_x) / |v_x|``).
     """
 
     x: float
@@ -213,6 +257,8 @@ class VehicleState:
     q: float
     r: float
     omega: jax.Array
+    slip_lat: jax.Array
+    slip_long: jax.Array
 
 
 @jax.tree_util.register_dataclass
@@ -251,21 +297,26 @@ class VehicleConfig:
     """Static (hashable) settings of the model; pass as a static argument under ``jit``.
 
     Attributes:
-        n_jacking_iter: number of normal-load / jacking fixed-point passes (SPEC: 10).
+        n_jacking_iter: number of normal-load / jacking (and compliance-steer) fixed-point
+            passes (SPEC: 10).
         fz_eps_n: [N] smoothing width of the wheel-lift clamp ``smooth_relu(Fz)``.
         omega_eps_rad_s: [rad/s] width of the smooth sign that turns brake torque against the
-            wheel's rotation.
+            wheel's rotation. Below it the brake acts as a viscous damper of
+            ``T_brake / omega_eps`` on the wheel; 4 rad/s keeps that mode within the explicit
+            Euler step at 2 ms (``T dt / (omega_eps I_w)`` = 0.57 for a front wheel of the
+            default car at full brake), where 1 rad/s made a braked wheel chatter.
         speed_eps_mps: [m/s] width of the smooth |u| / sign(u) in drag and rolling resistance.
-        slip_v_eps_mps: [m/s] low-speed slip regularisation passed to :func:`tire.slips`.
+        slip_v_eps_mps: [m/s] width of the smooth |v_x| in the slip relaxation (no division
+            by it, so it may be small).
         shift_fade_mps: [m/s] contact speed below which the tyre's horizontal shifts are
             faded out (standstill equilibrium; module docstring).
     """
 
     n_jacking_iter: int = 10
     fz_eps_n: float = 10.0
-    omega_eps_rad_s: float = 1.0
+    omega_eps_rad_s: float = 4.0
     speed_eps_mps: float = 0.5
-    slip_v_eps_mps: float = 1.0
+    slip_v_eps_mps: float = 0.1
     shift_fade_mps: float = 0.5
 
 
@@ -284,9 +335,11 @@ class VehicleOutputs:
         fy_tire: (4,) [N] lateral tyre forces in the wheel frames.
         fx_body: (4,) [N] tyre forces along the vehicle x axis.
         fy_body: (4,) [N] tyre forces along the vehicle y axis.
-        slip_angle: (4,) [rad] ISO slip angles.
-        slip_ratio: (4,) [-] slip ratios.
+        slip_angle: (4,) [rad] ISO slip angles seen by the tyres (relaxed, with carcass
+            damping).
+        slip_ratio: (4,) [-] relaxed slip ratios (the states).
         utilisation: (4,) [-] tyre utilisation (used / available grip).
+        delta: (4,) [rad] road-wheel angles (steer command, roll and compliance steer).
         ax: () [m/s^2] longitudinal acceleration of the mass centre (yaw-aligned frame).
         ay: () [m/s^2] lateral acceleration of the mass centre (yaw-aligned frame, left +).
         psi_dot: () [rad/s] heading rate (yaw rate of the yaw-aligned frame).
@@ -303,6 +356,7 @@ class VehicleOutputs:
     slip_angle: jax.Array
     slip_ratio: jax.Array
     utilisation: jax.Array
+    delta: jax.Array
     ax: jax.Array
     ay: jax.Array
     psi_dot: jax.Array
@@ -317,22 +371,33 @@ class VehicleOutputs:
 _DEG = 180.0 / math.pi
 
 
-def _tyre_forces(tp: tire.TireParams, alpha, kappa, fz, shift_keep, cos_d, sin_d):
+def _tyre_forces(tp: tire.TireParams, slip_lat, slip_long, fz, shift_keep, cos_d, sin_d):
     """Combined-slip tyre forces in wheel and body frames at loads ``fz`` (thesis 2.53).
+
+    ``slip_lat`` is the tangent of the slip angle (ISO), ``slip_long`` the slip ratio.
+
+    *Mirrored tyres.* The right-hand tyres are the mirror images of the left-hand ones: a
+    right tyre gives ``Fy_R(alpha) = -Fy_L(-alpha)``. The set's lateral shifts (S_h, S_v:
+    ply steer and conicity, which S1 has at zero camber) then push the left and right tyres
+    of an axle in opposite directions, so straight running with zero steer has zero net side
+    force and zero yaw moment (a car whose tyres all pull the same way would drift left).
 
     ``shift_keep`` in [0, 1] scales the formula's horizontal shifts (standstill fade): the
     slips passed to the tyre are offset by ``-(1 - shift_keep) S_h`` so that the formula sees
     ``slip + shift_keep * S_h``. S_h is the tyre's own expression at zero camber
     (``a9 Fz + a10`` [deg], ``b9 Fz + b10`` [%], Fz in kN).
     """
+    side = suspension.per_wheel(1.0, 1.0, left_right_sign=True).astype(fz.dtype)
+    alpha = jnp.arctan(slip_lat)
     fz_kn = 1e-3 * fz
     sh_y = (tp.a9 * fz_kn + tp.a10) / _DEG  # [rad]
     sh_x = (tp.b9 * fz_kn + tp.b10) * 1e-2  # [-]
     fade = 1.0 - shift_keep
-    fx, fy, util = tire.combined(tp, alpha - fade * sh_y, kappa - fade * sh_x, fz)
+    fx, fy_mirror, util = tire.combined(tp, side * alpha - fade * sh_y, slip_long - fade * sh_x, fz)
+    fy = side * fy_mirror
     fx_body = cos_d * fx - sin_d * fy  # 2.53: f_v = R_delta^T f_t
     fy_body = sin_d * fx + cos_d * fy
-    return fx, fy, util, fx_body, fy_body
+    return alpha, fx, fy, util, fx_body, fy_body
 
 
 def evaluate(
@@ -361,15 +426,14 @@ def evaluate(
         1.0
     """
     m = params.mass
-    geom = suspension.corner_geometry(params)
+    wh = params.wheels
+    geom = suspension.corner_geometry(params.suspension, m, params.a, params.b)
+    tp = wheel.axle_tire(wh)
 
-    # Shared trigonometry, once per evaluation (SPEC section 10).
+    # Shared trigonometry of the attitude, once per evaluation (SPEC section 10).
     s_phi, c_phi = jnp.sin(state.phi), jnp.cos(state.phi)
     s_th, c_th = jnp.sin(state.theta), jnp.cos(state.theta)
     s_psi, c_psi = jnp.sin(state.psi), jnp.cos(state.psi)
-    s_st, c_st = jnp.sin(controls.steer), jnp.cos(controls.steer)
-    sin_d = suspension.per_wheel(s_st, jnp.zeros_like(s_st))  # steer: front delta, rear 0
-    cos_d = suspension.per_wheel(c_st, jnp.ones_like(c_st))
 
     # Euler kinematics, thesis 2.55 (roll-pitch-yaw).
     yaw_part = state.q * s_phi + state.r * c_phi
@@ -382,31 +446,64 @@ def evaluate(
         geom, state.z, state.phi, state.theta, state.w, phi_dot, theta_dot, config.fz_eps_n
     )
 
-    # Contact-point velocities (road plane) -> wheel frames (2.52) -> slips.
-    vx_b = state.u - psi_dot * geom.y
-    vy_b = state.v + psi_dot * geom.x
-    vx_w = cos_d * vx_b + sin_d * vy_b
-    vy_w = -sin_d * vx_b + cos_d * vy_b
-    alpha, kappa = tire.slips(
-        vx_w, vy_w, state.omega, params.wheel_radius, v_eps=config.slip_v_eps_mps
-    )
-    speed_sq = vx_w * vx_w + vy_w * vy_w
+    # Contact-point velocities in the road plane. The wheels are linked to the body at the
+    # roll centres laterally and at the ground longitudinally (where the model applies the
+    # tyre forces), so a rolling body sways its mass centre over the wheels and a pitching
+    # one surges it: roll about the roll axis and pitch about the ground-level pitch centre,
+    # the parallel-axis terms appearing through the tyres' hold on those points.
+    vx_b = state.u - psi_dot * geom.y - params.h_cg * theta_dot
+    vy_b = state.v + psi_dot * geom.x + (params.h_cg - geom.h_rc) * phi_dot
+    speed_sq = vx_b * vx_b + vy_b * vy_b
     shift_keep = speed_sq / (speed_sq + config.shift_fade_mps**2)
+    tau = wh.carcass_damping
 
-    def lateral_force(fz):
-        return _tyre_forces(params.tire, alpha, kappa, fz, shift_keep, cos_d, sin_d)[4]
+    def tyres(fz, fy_axles):
+        """Road-wheel angles from the axle forces (compliance), slips, then the tyres."""
+        d_front, d_rear = steering.road_wheel_angles(
+            params.steering, controls.steer, state.phi, fy_axles[0], fy_axles[1]
+        )
+        sin_d = suspension.per_wheel(jnp.sin(d_front), jnp.sin(d_rear))
+        cos_d = suspension.per_wheel(jnp.cos(d_front), jnp.cos(d_rear))
+        vx_w = cos_d * vx_b + sin_d * vy_b  # 2.52: wheel frames
+        vy_w = -sin_d * vx_b + cos_d * vy_b
+        v_abs = smooth_abs(vx_w, config.slip_v_eps_mps)
+        d_lat, d_long = wheel.relaxed_slip_rates(
+            wh, state.slip_lat, state.slip_long, vx_w, vy_w, state.omega, v_abs
+        )
+        # Carcass damping: the formula sees the slip plus tau times its rate.
+        forces = _tyre_forces(
+            tp,
+            state.slip_lat + tau * d_lat,
+            state.slip_long + tau * d_long,
+            fz,
+            shift_keep,
+            cos_d,
+            sin_d,
+        )
+        return forces, (d_lat, d_long), suspension.per_wheel(d_front, d_rear)
 
-    # Normal loads with jacking: fixed point (rolled fori_loop), then the tyres once more.
-    fz, f_jack = suspension.solve_normal_loads(
-        geom, f_susp, lateral_force, config.n_jacking_iter, config.fz_eps_n
+    def lateral_force(fz, fy_axles):
+        forces = tyres(fz, fy_axles)[0]
+        fy = forces[2]
+        return forces[5], jnp.stack([fy[0] + fy[1], fy[2] + fy[3]])
+
+    # Normal loads with jacking, iterated jointly with the compliance steer (rolled
+    # fori_loop), then the tyres once more at the converged loads and angles.
+    fz, f_jack, fy_axles = suspension.solve_normal_loads(
+        geom,
+        f_susp,
+        lateral_force,
+        config.n_jacking_iter,
+        config.fz_eps_n,
+        aux_init=jnp.zeros(2, dtype=f_susp.dtype),
     )
-    fx, fy, util, fx_b, fy_b = _tyre_forces(params.tire, alpha, kappa, fz, shift_keep, cos_d, sin_d)
+    (alpha, fx, fy, util, fx_b, fy_b), (d_lat, d_long), delta = tyres(fz, fy_axles)
 
     # Resistances (may be zero).
-    drag = 0.5 * params.air_density * params.drag_area * state.u
-    drag = drag * smooth_abs(state.u, config.speed_eps_mps)
     sum_fz = jnp.sum(fz)
-    rolling = params.rolling_resistance * sum_fz * smooth_sign(state.u, config.speed_eps_mps)
+    drag, rolling = resistance.resistance_forces(
+        params.resistance, state.u, sum_fz, config.speed_eps_mps
+    )
 
     # Translation, 2.8-2.10 in the yaw-aligned frame.
     sum_x = jnp.sum(fx_b)
@@ -427,7 +524,7 @@ def evaluate(
 
     # Wheel spin, 2.29 (brake torque against the rotation through a smooth sign).
     brake = controls.brake_torque * smooth_sign(state.omega, config.omega_eps_rad_s)
-    domega = (controls.drive_torque - brake - fx * params.wheel_radius) / params.wheel_inertia
+    domega = (controls.drive_torque - brake - fx * wh.wheel_radius) / wh.wheel_inertia
 
     d_state = VehicleState(
         x=state.u * c_psi - state.v * s_psi,
@@ -443,6 +540,8 @@ def evaluate(
         q=dq,
         r=dr,
         omega=domega,
+        slip_lat=d_lat,
+        slip_long=d_long,
     )
     out = VehicleOutputs(
         fz=fz,
@@ -452,8 +551,9 @@ def evaluate(
         fx_body=fx_b,
         fy_body=fy_b,
         slip_angle=alpha,
-        slip_ratio=kappa,
+        slip_ratio=state.slip_long,
         utilisation=util,
+        delta=delta,
         ax=ax,
         ay=ay,
         psi_dot=psi_dot,
@@ -517,6 +617,7 @@ def static_state(params: VehicleParams, speed_mps=0.0) -> VehicleState:
     """
     zero = jnp.zeros_like(jnp.asarray(params.mass))
     speed = zero + speed_mps
+    zeros4 = jnp.zeros(4, dtype=zero.dtype)
     return VehicleState(
         x=zero,
         y=zero,
@@ -530,8 +631,50 @@ def static_state(params: VehicleParams, speed_mps=0.0) -> VehicleState:
         p=zero,
         q=zero,
         r=zero,
-        omega=jnp.ones(4, dtype=zero.dtype) * speed / params.wheel_radius,
+        omega=jnp.ones(4, dtype=zero.dtype) * speed / params.wheels.wheel_radius,
+        slip_lat=zeros4,
+        slip_long=zeros4,
     )
+
+
+#: [-] width of the smooth throttle / brake split of :func:`pedal_torques` (``smooth=True``).
+PEDAL_BLEND = 1e-3
+
+
+def pedal_torques(
+    params: VehicleParams, pedal, omega_wheels, speed_mps, smooth: bool = False, gear=None
+):
+    """Map one pedal signal t in [-1, 1] (SPEC section 6) to drive and brake torques per wheel.
+
+    ``t > 0`` is throttle (:func:`diffveh.powertrain.drive_torques`), ``t < 0`` brake
+    (:func:`diffveh.brakes.brake_torques`). With ``smooth=True`` the split is smooth
+    (smooth clip of width :data:`PEDAL_BLEND`) and the gear choice too; ``gear`` (0-based
+    index) selects a gear explicitly.
+
+    Returns:
+        ``(drive_torque, brake_torque)``, each (4,) [N m].
+
+    Example:
+        >>> import jax.numpy as jnp
+        >>> from diffveh.presets import default_car
+        >>> drive, brake = pedal_torques(default_car(), -0.5, jnp.full(4, 50.0), 17.2)
+    """
+    if smooth:
+        throttle = smooth_clip(pedal, 0.0, 1.0, PEDAL_BLEND)
+        brake = smooth_clip(-pedal, 0.0, 1.0, PEDAL_BLEND)
+    else:
+        throttle = jnp.clip(pedal, 0.0, 1.0)
+        brake = jnp.clip(-pedal, 0.0, 1.0)
+    drive = powertrain.drive_torques(
+        params.powertrain,
+        params.wheels.wheel_radius,
+        throttle,
+        omega_wheels,
+        speed_mps,
+        smooth=smooth,
+        gear=gear,
+    )
+    return drive, brakes_mod.brake_torques(params.brakes, brake)
 
 
 def controls_from_pedals(
@@ -539,17 +682,20 @@ def controls_from_pedals(
 ) -> Controls:
     """Controls from a steer angle and one pedal signal t in [-1, 1] (throttle > 0 > brake).
 
-    Uses :func:`diffveh.powertrain.pedal_torques` with the gear chosen by the speed ``u``.
+    Uses :func:`pedal_torques` with the gear chosen by the speed ``u``.
 
     Example:
         >>> from diffveh.presets import default_car
         >>> p = default_car()
         >>> c = controls_from_pedals(p, static_state(p, 20.0), 0.0, 0.3)
     """
-    from diffveh import powertrain
-
-    drive, brake = powertrain.pedal_torques(params, pedal, state.omega, state.u, smooth=smooth)
+    drive, brake = pedal_torques(params, pedal, state.omega, state.u, smooth=smooth)
     return Controls(steer=jnp.asarray(steer, dtype=float), drive_torque=drive, brake_torque=brake)
+
+
+def select_gear(params: VehicleParams, speed_mps):
+    """0-based gear index the speed-based gear choice uses (:func:`powertrain.select_gear`)."""
+    return powertrain.select_gear(params.powertrain, params.wheels.wheel_radius, speed_mps)
 
 
 # --------------------------------------------------------------------------------------------
@@ -564,7 +710,7 @@ def wheelbase(params: VehicleParams):
 
 def roll_stiffness(params: VehicleParams):
     """Axle roll stiffnesses ``K_phi = k t^2/2 + K_arb`` [N m/rad] as ``(front, rear)``."""
-    return suspension.axle_roll_stiffness(params)
+    return suspension.axle_roll_stiffness(params.suspension)
 
 
 def roll_front_share(params: VehicleParams):
@@ -575,7 +721,8 @@ def roll_front_share(params: VehicleParams):
 
 def roll_axis_height(params: VehicleParams):
     """Roll-axis height at the mass centre, ``h_r = (h_rf b + h_rr a) / L`` [m] (thesis 2.22)."""
-    return (params.h_rc_front * params.b + params.h_rc_rear * params.a) / wheelbase(params)
+    susp = params.suspension
+    return (susp.h_rc_front * params.b + susp.h_rc_rear * params.a) / wheelbase(params)
 
 
 def roll_gradient(params: VehicleParams):
@@ -604,7 +751,7 @@ def achievable_roll_share_range(params: VehicleParams) -> tuple[float, float]:
     At the current total roll stiffness ``K = K_f + K_r``: from ``k_f t_f^2 / (2 K)`` (no front
     bar) to ``1 - k_r t_r^2 / (2 K)`` (no rear bar). Needs concrete parameters.
     """
-    sf, sr = suspension.spring_roll_stiffness(params)
+    sf, sr = suspension.spring_roll_stiffness(params.suspension)
     total = sum(float(k) for k in roll_stiffness(params))
     return float(sf) / total, 1.0 - float(sr) / total
 
@@ -635,7 +782,7 @@ def with_roll_front_share(params: VehicleParams, share) -> VehicleParams:
     """
     kf, kr = roll_stiffness(params)
     total = kf + kr
-    sf, sr = suspension.spring_roll_stiffness(params)
+    sf, sr = suspension.spring_roll_stiffness(params.suspension)
     if not isinstance(share, jax.core.Tracer) and not any(
         isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(params)
     ):
@@ -649,6 +796,39 @@ def with_roll_front_share(params: VehicleParams, share) -> VehicleParams:
                 f"and a total roll stiffness of {float(total):.0f} N m/rad the achievable range "
                 f"is {lo:.4f} .. {hi:.4f}"
             )
-    return dataclasses.replace(
+    return replace_fields(
         params, k_arb_front=share * total - sf, k_arb_rear=(1.0 - share) * total - sr
     )
+
+
+def weight_front_share(params: VehicleParams):
+    """Static front axle load share ``b / L`` [-] (thesis 2.23)."""
+    return params.b / wheelbase(params)
+
+
+#: Documented range of :func:`with_weight_front_share` [-] (front-heavy 0.65 to rear-engined
+#: 0.35 covers road cars from front-drive saloons to rear-engined sports cars).
+WEIGHT_SHARE_RANGE = (0.35, 0.65)
+
+
+def with_weight_front_share(params: VehicleParams, share) -> VehicleParams:
+    """Move the mass centre along the car so that the front axle carries ``share`` of the
+    weight, at fixed wheelbase and fixed yaw inertia (a balance lever: ballast or component
+    placement; Milliken & Milliken 1995, ch. 5: the static weight distribution sets the
+    tyres' share of the understeer gradient).
+
+    Differentiable in ``share``; a concrete value must lie in :data:`WEIGHT_SHARE_RANGE`.
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> p = with_weight_front_share(default_car(), 0.5)
+        >>> round(float(p.a / (p.a + p.b)), 6)
+        0.5
+    """
+    if not isinstance(share, jax.core.Tracer):
+        s = float(share)
+        lo, hi = WEIGHT_SHARE_RANGE
+        if not (math.isfinite(s) and lo <= s <= hi):
+            raise ValueError(f"weight front share: expected a number in [{lo}, {hi}], got {s}")
+    length = wheelbase(params)
+    return dataclasses.replace(params, a=(1.0 - share) * length, b=share * length)

@@ -84,13 +84,14 @@ def _vehicle_field_ranges() -> dict[str, tuple[float, float]]:
 
     out = {}
     for f in params_io.FIELDS:
-        if f.array or f.factor != 1.0 or not f.field or "." in f.field:
+        if f.array or not f.field or "." in f.field:
             continue
         if f.field in {"k_arb_front", "k_arb_rear"}:
             continue  # use roll_front_share, which keeps the total roll stiffness
         lo = f.lo if not f.lo_open else math.nextafter(f.lo, math.inf)
         hi = f.hi if not f.hi_open else math.nextafter(f.hi, -math.inf)
-        out[f.field] = (lo, hi)
+        out[f.field] = (lo * f.factor, hi * f.factor)  # SI, as the field holds it
+    out["weight_front_share"] = vehicle.WEIGHT_SHARE_RANGE
     return out
 
 
@@ -110,7 +111,7 @@ def extra_bounds() -> dict[str, tuple[float, float]]:
 
 
 def _vehicle_fields() -> set[str]:
-    return {f.name for f in dataclasses.fields(vehicle.VehicleParams)}
+    return set(vehicle.field_names()) - set(vehicle.SUBSYSTEMS)
 
 
 EXTRA_NAMES = tuple(extra_bounds())
@@ -188,12 +189,14 @@ def current_values(
     for n in names:
         if n == "roll_front_share":
             out[n] = float(vehicle.roll_front_share(car))
+        elif n == "weight_front_share":
+            out[n] = float(vehicle.weight_front_share(car))
         elif hasattr(driver, n) and n != "internal":
             out[n] = float(getattr(driver, n))
         elif hasattr(limits, n):
             out[n] = float(getattr(limits, n))
         elif n in _vehicle_fields():
-            out[n] = float(getattr(car, n))
+            out[n] = float(vehicle.get_field(car, n))
         else:
             raise ValueError(f"unknown parameter {n!r}")
     return out
@@ -226,7 +229,7 @@ def apply(
     veh_fields = _vehicle_fields()
     car_updates, drv_updates, lim_updates = {}, {}, {}
     for name, val in values.items():
-        if name == "roll_front_share":
+        if name in ("roll_front_share", "weight_front_share"):
             continue
         if name in veh_fields:
             car_updates[name] = val
@@ -236,10 +239,12 @@ def apply(
             lim_updates[name] = val
         else:
             raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(NAMES)}")
-    new_car = dataclasses.replace(car, **car_updates) if car_updates else car
+    new_car = vehicle.replace_fields(car, **car_updates) if car_updates else car
+    if "weight_front_share" in values:
+        new_car = vehicle.with_weight_front_share(new_car, values["weight_front_share"])
     if "roll_front_share" in values:
         new_car = vehicle.with_roll_front_share(new_car, values["roll_front_share"])
-    if car_updates or skill is not None:
+    if car_updates or skill is not None or "weight_front_share" in values:
         if skill is None:
             skill = driver.internal.mass / car.mass
         driver = dataclasses.replace(driver, internal=drv.internal_model(new_car, skill))

@@ -530,8 +530,8 @@ for name, run in runs.items():
     ay, fz = float(run.ay[i]), np.asarray(run.fz[i])
     kf, kr = (float(k) for k in veh.roll_stiffness(car))
     m, a, b, hcg = float(car.mass), float(car.a), float(car.b), float(car.h_cg)
-    hf, hr = float(car.h_rc_front), float(car.h_rc_rear)
-    tf, tr = float(car.track_front), float(car.track_rear)
+    hf, hr = float(car.suspension.h_rc_front), float(car.suspension.h_rc_rear)
+    tf, tr = float(car.suspension.track_front), float(car.suspension.track_rear)
     L = a + b
     h_r = (hf * b + hr * a) / L
     share = kf / (kf + kr)
@@ -906,10 +906,10 @@ map point moved far above any engine speed reached (no rev cut), beside forward-
 (`jax.jvp`) of each.
 """),
     code("""
-smooth_engine = dataclasses.replace(
+smooth_engine = vehicle.replace_fields(
     car,
-    engine_torques=jnp.full_like(car.engine_torques, 370.0),
-    engine_speeds=car.engine_speeds.at[-1].set(3000.0),  # rad/s: no rev cut within reach
+    engine_torques=jnp.full_like(car.powertrain.engine_torques, 370.0),
+    engine_speeds=car.powertrain.engine_speeds.at[-1].set(3000.0),  # rad/s: no rev cut
 )
 
 
