@@ -56,8 +56,9 @@ class InternalModel:
         c_front: () [N/rad] believed effective front axle cornering stiffness (with
             compliance steer, :func:`diffveh.bicycle.axle_cornering_stiffness`).
         c_rear: () [N/rad] believed effective rear axle cornering stiffness.
-        roll_steer: () [rad per m/s^2] believed understeer from roll steer
-            (:func:`diffveh.bicycle.roll_steer_gradient`).
+        roll_steer: () [rad/N] believed roll-steer understeer per newton of lateral force,
+            ``(eps_f + eps_r)(h_cg - h_r) / K_phi``; times the believed mass it is
+            :func:`diffveh.bicycle.roll_steer_gradient`, so a believed mass scales it too.
     """
 
     mass: float
@@ -71,7 +72,7 @@ class InternalModel:
         """() [rad per m/s^2] ``K_us,int = (m / L)(b / C_f - a / C_r) + roll steer``, the
         linear model's (:func:`diffveh.bicycle.understeer_gradient`)."""
         tyres = self.mass / (self.a + self.b) * (self.b / self.c_front - self.a / self.c_rear)
-        return tyres + self.roll_steer
+        return tyres + self.mass * self.roll_steer
 
 
 @jax.tree_util.register_dataclass
@@ -161,7 +162,7 @@ def internal_model(vehicle, skill=1.0, multipliers: dict | None = None) -> Inter
         "b": vehicle.b,
         "c_front": cf,
         "c_rear": cr,
-        "roll_steer": bicycle.roll_steer_gradient(vehicle),
+        "roll_steer": bicycle.roll_steer_gradient(vehicle) / vehicle.mass,
     }
     return InternalModel(**{k: v * mult.get(k, 1.0) for k, v in true.items()})
 

@@ -97,7 +97,7 @@ class SteadyStateConfig:
     dt_s: float = 1e-3
     method: str = "rk4"
     record_every: int = 50
-    fit_range_mps2: tuple[float, float] = (0.5, 3.0)
+    fit_range_mps2: tuple[float, float] = (0.5, 2.0)
     hold_tolerance_m: float = 1.0
     fail_offset_m: float = 5.0
     fail_slip_rad: float = 0.25
@@ -476,6 +476,16 @@ def summarise(params: VehicleParams, run: CircleRun, cfg: SteadyStateConfig = St
     upto = np.arange(ay.size) <= (int(np.argmax(ay)) if ay.size else -1)
     top = upto & (ay >= 0.75 * ay_max) & (ay <= 0.95 * ay_max)
     k_top, _ = _fit(ay[top], steer[top])
+    # Local gradient at 4 m/s^2 (rising branch, 3.5-4.5 m/s^2), where road cars start to
+    # show their load-transfer balance.
+    near4 = upto & (ay >= 3.5) & (ay <= 4.5)
+    k_4, _ = _fit(ay[near4], steer[near4])
+    # Critical speed of an oversteering car from the measured linear-range gradient:
+    # L + K u^2 = 0 (thesis 1.26); None for an understeering (or neutral) car.
+    length = float(params.a + params.b)
+    critical = math.sqrt(-length / k_low) if math.isfinite(k_low) and k_low < 0 else None
+    k_lin = float(bicycle.understeer_gradient(params))
+    critical_lin = math.sqrt(-length / k_lin) if k_lin < 0 else None
     stopped = bool(run.valid.sum() < run.valid.size)
     # Handling diagram at every 0.5 m/s^2 up to the limit (rising branch, interpolated).
     rising_ay, rising_steer = ay[upto], steer[upto]
@@ -491,7 +501,10 @@ def summarise(params: VehicleParams, run: CircleRun, cfg: SteadyStateConfig = St
         "linear_model_understeer_gradient_deg_per_g": float(
             bicycle.understeer_gradient_deg_per_g(params)
         ),
+        "understeer_gradient_at_4mps2_deg_per_g": k_4 * _DEG_PER_G,
         "limit_understeer_gradient_deg_per_g": k_top * _DEG_PER_G,
+        "critical_speed_mps": critical,
+        "linear_model_critical_speed_mps": critical_lin,
         "max_lateral_acceleration_mps2": ay_max,
         "roll_gradient_deg_per_g": roll_slope * _DEG_PER_G,
         "linear_roll_gradient_deg_per_g": float(vehicle.roll_gradient(params)) * _DEG_PER_G,

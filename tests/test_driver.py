@@ -8,9 +8,10 @@ import jax.test_util
 import numpy as np
 import pytest
 
-from diffveh import bicycle, presets
+from diffveh import bicycle, presets, tire
 from diffveh import driver as drv
 from diffveh import track as T
+from diffveh.suspension import GRAVITY_MPS2
 
 
 @pytest.fixture(scope="module")
@@ -45,29 +46,88 @@ def test_yaw_rate_feedback_counters_excess_rotation(car):
     assert float(spinning) < float(base)  # yawing too fast: less left steer (countersteer)
 
 
+def _hand_understeer_gradient(car):
+    """Linear understeer gradient [rad per m/s^2] as a sum of Gillespie's (1992, ch. 6)
+    understeer contributions, from the parameters alone:
+
+    * tyres: ``(m / L)(b / C_f - a / C_r)`` with the tyres' axle cornering stiffness at the
+      static loads, ``C = 2 * scale * C_alpha(W / 2)`` (the axle scale multiplies a3, hence BCD);
+    * lateral-force compliance steer: ``(c_f W_f + c_r W_r) / g`` (W the static axle loads);
+    * roll steer: ``(eps_f + eps_r) m (h_cg - h_r) / K_phi`` with the roll-axis height at the
+      mass centre ``h_r = (h_rf b + h_rr a) / L`` and the presets' total roll stiffness.
+    """
+    g = GRAVITY_MPS2
+    m, a, b, h = (float(x) for x in (car.mass, car.a, car.b, car.h_cg))
+    length = a + b
+    wh, st, su = car.wheels, car.steering, car.suspension
+    w_f, w_r = m * g * b / length, m * g * a / length
+    c_f = 2 * float(wh.cornering_scale_front) * float(tire.cornering_stiffness(wh.tire, w_f / 2))
+    c_r = 2 * float(wh.cornering_scale_rear) * float(tire.cornering_stiffness(wh.tire, w_r / 2))
+    tyres = m / length * (b / c_f - a / c_r)
+    compliance = (
+        float(st.compliance_steer_front) * w_f + float(st.compliance_steer_rear) * w_r
+    ) / g
+    h_r = (float(su.h_rc_front) * b + float(su.h_rc_rear) * a) / length
+    k_phi = presets.TOTAL_ROLL_STIFFNESS_NM_PER_RAD
+    roll = (float(st.roll_steer_front) + float(st.roll_steer_rear)) * m * (h - h_r) / k_phi
+    return tyres + compliance + roll, roll
+
+
 def test_feedforward_is_inverse_bicycle_model(car):
-    """Perfect knowledge, no errors, r = u kappa: steer = L kappa + K_us u^2 kappa."""
+    """Perfect knowledge, no errors, r = u kappa: steer = L kappa + K_us u^2 kappa, with K_us
+    the linear model's including compliance and roll steer (~1.65 deg/g for the default car)."""
+    k_us, _roll = _hand_understeer_gradient(car)
+    assert float(bicycle.understeer_gradient(car)) == pytest.approx(k_us, rel=1e-12)
+    # the preset's design figure (commit 45563cf): tyres 0.40 + compliance 0.83 + roll 0.41
+    assert k_us * bicycle.RAD_PER_MPS2_TO_DEG_PER_G == pytest.approx(1.65, abs=0.01)
     d = drv.make_driver(car, kp=0.0)
     u, kappa = 20.0, 0.01
     steer = float(drv.lateral_control(d, 0.0, 0.0, u, u * kappa, kappa))
-    expected = float(bicycle.steady_steer(car, 1.0 / kappa, u * u * kappa))
+    # The driver divides by a speed bounded smoothly below by 1 m/s, smooth_max(u, 1, 0.5),
+    # which is eps^2/(4 (u - 1)) ~ 3 mm/s above u; with the larger K_us its effect on the
+    # steer (~1e-4) is no longer negligible, so the hand calculation uses that speed.
+    u_s = 0.5 * (u + 1.0 + math.sqrt((u - 1.0) ** 2 + 0.5**2))
+    expected = (float(car.a) + float(car.b)) * kappa + k_us * u_s**2 * kappa
+    assert float(bicycle.steady_steer(car, 1.0 / kappa, u_s**2 * kappa)) == pytest.approx(
+        expected, rel=1e-12
+    )
     limit = float(d.max_steer)
-    # (1e-4: the smooth lower bound on u shifts u by eps^2/(4 u) ~ 3 mm/s)
-    assert steer == pytest.approx(limit * math.tanh(expected / limit), rel=1e-4)
-    assert steer == pytest.approx(expected, rel=2e-3)  # the smooth limit barely acts here
+    assert steer == pytest.approx(limit * math.tanh(expected / limit), rel=1e-12)
+    # The smooth limit barely acts here: tanh(x) / x = 1 - x^2 / 3 + ..., x = delta / limit
+    # ~ 0.086 (2.5e-3; with the stiffer K_us the steer is larger than the old 2e-3 allowed).
+    x = expected / limit
+    assert steer == pytest.approx(expected, rel=0.5 * x * x)
+    assert steer < expected
 
 
-def test_skill_multiplier_scales_internal_understeer_gradient(car):
-    k1 = float(drv.internal_model(car, 1.0).understeer_gradient())
-    k15 = float(drv.internal_model(car, 1.5).understeer_gradient())
-    assert k15 == pytest.approx(1.5 * k1, rel=1e-12)
-    assert k1 == pytest.approx(float(bicycle.understeer_gradient(car)), rel=1e-12)
+def test_internal_model_is_the_bicycle_model_and_takes_multipliers(car):
+    im = drv.internal_model(car, 1.0)
+    assert float(im.understeer_gradient()) == pytest.approx(
+        float(bicycle.understeer_gradient(car)), rel=1e-12
+    )
+    k_us, roll = _hand_understeer_gradient(car)
+    assert float(im.mass * im.roll_steer) == pytest.approx(roll, rel=1e-12)
+    assert float(im.understeer_gradient()) == pytest.approx(k_us, rel=1e-12)
+    cf, cr = bicycle.axle_cornering_stiffness(car)
+    assert float(im.c_front) == pytest.approx(float(cf)) and float(im.c_rear) == float(cr)
     im = drv.internal_model(car, 1.0, {"c_front": 0.5})
-    assert float(im.c_front) == pytest.approx(0.5 * float(bicycle.axle_cornering_stiffness(car)[0]))
+    assert float(im.c_front) == pytest.approx(0.5 * float(cf))
+    no_roll = drv.internal_model(car, 1.0, {"roll_steer": 0.0})
+    assert float(no_roll.understeer_gradient()) == pytest.approx(k_us - roll, rel=1e-12)
     with pytest.raises(ValueError, match="unknown key"):
         drv.internal_model(car, 1.0, {"inertia": 2.0})
     with pytest.raises(ValueError, match="unknown gain"):
         drv.make_driver(car, gain=1.0)
+
+
+def test_skill_multiplier_scales_internal_understeer_gradient(car):
+    """Skill multiplies the believed mass (docs/physics.md: "m_int = skill * m, so K_us,int
+    scales with it"). Every understeer contribution is proportional to the mass (tyres m / L
+    (...), compliance c W / g = c m b / L, roll steer eps m (h_cg - h_r) / K_phi), so a driver
+    who believes the car 1.5 times heavier believes 1.5 times the gradient."""
+    k1 = float(drv.internal_model(car, 1.0).understeer_gradient())
+    k15 = float(drv.internal_model(car, 1.5).understeer_gradient())
+    assert k15 == pytest.approx(1.5 * k1, rel=1e-12)
 
 
 def test_steering_limit_is_smooth_and_bounded(car):

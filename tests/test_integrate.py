@@ -118,8 +118,8 @@ def test_measured_convergence_order_on_the_vehicle(reference, method, dt0, expec
 def test_default_step_is_converged_on_a_ten_second_manoeuvre():
     """Halving the default step (RK4, 1 ms) changes the final state of a 10 s sinusoidal-steer
     manoeuvre by < 1e-6 m in position, < 1e-8 m/s in speed and < 1e-9 rad in the angles
-    (measured: 5e-10 m, 5e-12 m/s, 2e-12 rad). The cheap scheme (Heun) at 2 ms stays within
-    1e-3 m (measured 4e-5 m) of it."""
+    (measured with relaxed tyre slips: 2e-11 m, 4e-12 m/s, 1e-13 rad). The cheap scheme
+    (Heun) at 2 ms stays within 1e-3 m (measured 3e-5 m) of it."""
     cfg = integrate.DEFAULT_VEHICLE_CONFIG
     assert cfg.method == "rk4" and cfg.dt == pytest.approx(1e-3)
     n = round(10.0 / cfg.dt)
@@ -147,15 +147,16 @@ def _run_from_rest(dt, n, method):
 
 
 def test_standing_start_stays_finite_and_converges():
-    """From standstill the wheel-spin dynamics are stiff (eigenvalue ~ -9500 1/s at the tyre's
-    1 m/s slip regularisation): explicit RK4 at 1 ms is outside its linear stability limit
-    there, but the tyre's saturation bounds the chatter, the run stays finite, and after 3 s
-    the speed agrees with a 0.2 ms run to 0.01 %."""
+    """From standstill: with the relaxed slip ratio (diffveh.wheel) the wheel-spin mode at rest
+    is bounded by sqrt(C R^2 / (sigma I_w)) ~ 180 1/s for a rear wheel (C ~ 1.1e5 N at the
+    static load, sigma = 0.25 m, I_w = 1.7 kg m^2), |lambda dt| ~ 0.2 at 1 ms, well inside
+    RK4's stability limit (the old kinematic slip, regularised at 1 m/s, made it ~ -9500
+    1/s). The run stays finite and after 3 s the speed agrees with a 0.2 ms run to 0.01 %."""
     fine = _run_from_rest(2e-4, 15000, "rk4")
     default = _run_from_rest(1e-3, 3000, "rk4")
     for y in (fine, default):
         assert np.all(np.isfinite(_vec(y)))
     assert float(fine.u) > 8.0
     assert float(default.u) == pytest.approx(float(fine.u), rel=1e-4)
-    wheel_speed = float(default.omega[2]) * float(_CAR.wheel_radius)
+    wheel_speed = float(default.omega[2]) * float(_CAR.wheels.wheel_radius)
     assert abs(wheel_speed - float(default.u)) < 0.5  # driven wheel not spinning away

@@ -60,9 +60,10 @@ def test_partial_file_overrides_a_preset(tmp_path):
     base = presets.understeer_car()
     assert float(p.mass) == 1400.0 and float(p.h_cg) == 0.5
     assert float(V.roll_front_share(p)) == pytest.approx(0.6)
-    assert float(p.tire.a3) == 1700.0 and float(p.tire.a4) == float(base.tire.a4)
-    assert float(p.engine_min_speed) == pytest.approx(1200 * 2 * math.pi / 60)
-    assert float(p.track_front) == float(base.track_front)
+    tp, base_tp = p.wheels.tire, base.wheels.tire
+    assert float(tp.a3) == 1700.0 and float(tp.a4) == float(base_tp.a4)
+    assert float(p.powertrain.engine_min_speed) == pytest.approx(1200 * 2 * math.pi / 60)
+    assert float(p.suspension.track_front) == float(base.suspension.track_front)
     # Modified tyre: saved as set S1 plus the override, and read back identically.
     q = params_io.load_vehicle_toml(params_io.save_vehicle_toml(p, tmp_path / "again.toml"))
     _assert_same(p, q)
@@ -73,7 +74,7 @@ def test_other_tire_set_by_name(tmp_path):
     path = tmp_path / "s2.toml"
     path.write_text('tire_set = "S2"\n')
     p = params_io.load_vehicle_toml(path)
-    assert float(p.tire.a3) == float(tire.load_tire_set("S2").a3)
+    assert float(p.wheels.tire.a3) == float(tire.load_tire_set("S2").a3)
     saved = params_io.save_vehicle_toml(p, tmp_path / "s2_out.toml").read_text()
     assert 'tire_set = "S2"' in saved
 
@@ -151,3 +152,25 @@ def test_loaded_parameters_are_a_usable_pytree(tmp_path):
     ds_p = V.derivatives(V.static_state(p, 10.0), V.Controls.straight(0.01), p)
     ds_q = V.derivatives(V.static_state(q, 10.0), V.Controls.straight(0.01), q)
     _assert_same(ds_p, ds_q)
+
+
+def test_balance_levers_and_weight_share(tmp_path):
+    path = tmp_path / "levers.toml"
+    path.write_text(
+        "weight_front_share = 0.5\ncompliance_steer_front_deg_per_kn = 0.2\n"
+        "roll_steer_rear = -0.05\ncornering_scale_front = 1.2\n"
+    )
+    p = params_io.load_vehicle_toml(path)
+    base = presets.default_car()
+    # front axle weight share b / L at the preset's wheelbase
+    assert float(p.b / (p.a + p.b)) == pytest.approx(0.5, rel=1e-12)
+    assert float(p.a + p.b) == pytest.approx(float(base.a + base.b), rel=1e-12)
+    # deg/kN in the file, rad/N inside
+    assert float(p.steering.compliance_steer_front) == pytest.approx(0.2 * math.pi / 180 / 1000)
+    assert float(V.get_field(p, "roll_steer_rear")) == -0.05
+    assert float(p.wheels.cornering_scale_front) == 1.2
+    q = params_io.load_vehicle_toml(params_io.save_vehicle_toml(p, tmp_path / "again.toml"))
+    _assert_same(p, q)
+    path.write_text("weight_front_share = 1.5\n")
+    with pytest.raises(ValueError, match="'weight_front_share'"):
+        params_io.load_vehicle_toml(path)

@@ -18,20 +18,33 @@ G = suspension.GRAVITY_MPS2
 
 
 def test_bicycle_model_from_first_principles():
+    """Axle stiffness from the tyre's BCD at static load with the axle scales, compliance steer
+    as a series compliance, roll steer times the roll gradient (Gillespie 1992, ch. 6)."""
     p = presets.default_car()
     m, a, b = float(p.mass), float(p.a), float(p.b)
     L = a + b
-    tp = p.tire
+    tp, wh, st, sp = p.wheels.tire, p.wheels, p.steering, p.suspension
 
-    def c_alpha(fz_n):  # BCD = a3 sin(2 atan(Fz / a4)) [N/deg] at zero camber, Fz in kN
-        return float(tp.a3) * math.sin(2 * math.atan(fz_n / 1000 / float(tp.a4))) * 180 / math.pi
+    def c_alpha(fz_n, scale):  # BCD = a3 sin(2 atan(Fz / a4)) [N/deg], zero camber, Fz in kN
+        a3 = float(tp.a3) * scale
+        return a3 * math.sin(2 * math.atan(fz_n / 1000 / float(tp.a4))) * 180 / math.pi
 
     wf, wr = 0.5 * m * G * b / L, 0.5 * m * G * a / L
-    cf, cr = 2 * c_alpha(wf), 2 * c_alpha(wr)
-    got_f, got_r = (float(x) for x in bicycle.axle_cornering_stiffness(p))
+    cf_t = 2 * c_alpha(wf, float(wh.cornering_scale_front))
+    cr_t = 2 * c_alpha(wr, float(wh.cornering_scale_rear))
+    got_t = [float(x) for x in bicycle.tyre_cornering_stiffness(p)]
     # rel 1e-7: the tyre smooths |camber| with a width of 1e-6 deg (a5 term, 6e-9 relative).
+    assert got_t == pytest.approx([cf_t, cr_t], rel=1e-7)
+    # Compliance steer: the front steers out by c_f Y_f, so Y_f = C (alpha - c_f Y_f).
+    cf = cf_t / (1 + cf_t * float(st.compliance_steer_front))
+    cr = cr_t / (1 - cr_t * float(st.compliance_steer_rear))
+    got_f, got_r = (float(x) for x in bicycle.axle_cornering_stiffness(p))
     assert got_f == pytest.approx(cf, rel=1e-7) and got_r == pytest.approx(cr, rel=1e-7)
-    k_us = m / L * (b / cf - a / cr)
+    k_phi = sum(float(k) for k in V.roll_stiffness(p))
+    h_r = (float(sp.h_rc_front) * b + float(sp.h_rc_rear) * a) / L
+    roll_gradient = m * (float(p.h_cg) - h_r) / k_phi  # rad per m/s^2
+    eps = float(st.roll_steer_front) + float(st.roll_steer_rear)
+    k_us = m / L * (b / cf - a / cr) + eps * roll_gradient
     assert float(bicycle.understeer_gradient(p)) == pytest.approx(k_us, rel=1e-5)
     assert float(bicycle.understeer_gradient_deg_per_g(p)) == pytest.approx(
         k_us * G * 180 / math.pi, rel=1e-5
@@ -39,10 +52,15 @@ def test_bicycle_model_from_first_principles():
     for u in (10.0, 30.0):
         assert float(bicycle.yaw_rate_gain(p, u)) == pytest.approx(u / (L + k_us * u * u))
     assert float(bicycle.steady_steer(p, 100.0, 4.0)) == pytest.approx(L / 100 + k_us * 4.0)
-    # The S1 tyre's cornering stiffness is nearly proportional to load at these loads, so the
-    # linear model of the presets is almost neutral (0.08 deg/g), for any roll distribution.
-    assert 0.0 < float(bicycle.understeer_gradient_deg_per_g(p)) < 0.2
+    # A road car's understeer (about 1-4 deg/g; the default is asked to lie in 1.5-3).
+    assert 1.5 < float(bicycle.understeer_gradient_deg_per_g(p)) < 3.0
     assert math.isinf(float(bicycle.critical_speed(p)))
+    # The linear-range oversteerer: critical speed sqrt(-L / K_us).
+    q = presets.get_preset("oversteer-linear")
+    k_q = float(bicycle.understeer_gradient(q))
+    assert k_q < 0
+    L_q = float(q.a + q.b)
+    assert float(bicycle.critical_speed(q)) == pytest.approx(math.sqrt(-L_q / k_q), rel=1e-9)
 
 
 # --------------------------------------------------------------------------------------------
@@ -52,7 +70,7 @@ def test_bicycle_model_from_first_principles():
 
 def test_short_constant_radius_run_low_ay_figures():
     """Ramp up to 3.5 m/s^2 only (fast): the radius is held, the steer intercept is the
-    kinematic L/R, the roll gradient is the formula's, the gradient is small and positive."""
+    kinematic L/R, the roll gradient is the formula's, the gradient is the linear model's."""
     p = presets.default_car()
     cfg = steady_state.SteadyStateConfig(ay_end_mps2=3.5)
     run = steady_state.constant_radius_test(p, cfg)
@@ -62,7 +80,12 @@ def test_short_constant_radius_run_low_ay_figures():
     assert s["roll_gradient_deg_per_g"] == pytest.approx(
         s["linear_roll_gradient_deg_per_g"], rel=0.01
     )
-    assert 0.0 < s["understeer_gradient_deg_per_g"] < 0.5
+    assert s["understeer_gradient_deg_per_g"] == pytest.approx(
+        s["linear_model_understeer_gradient_deg_per_g"], rel=0.10
+    )
+    assert 1.5 < s["understeer_gradient_deg_per_g"] < 3.0  # a road car (1-4 deg/g)
+    assert 3.0 < s["roll_gradient_deg_per_g"] < 7.0
+    assert s["critical_speed_mps"] is None
     ramp = run.t > cfg.settle_s + 2.0
     assert np.max(np.abs(run.offset[ramp])) < 0.1  # holds the 100 m radius within 10 cm
     assert np.max(run.ay) == pytest.approx(3.5, abs=0.1)

@@ -1,13 +1,11 @@
 """Suspension: deflection signs, roll stiffness, static preload, jacking and the fixed point."""
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import presets
+from diffveh import presets, vehicle
 from diffveh import suspension as S
 from diffveh.safe import smooth_relu
 
@@ -21,12 +19,12 @@ def car():
 
 @pytest.fixture(scope="module")
 def geom(car):
-    return S.corner_geometry(car)
+    return S.corner_geometry(car.suspension, car.mass, car.a, car.b)
 
 
 def test_corner_positions(car, geom):
     np.testing.assert_allclose(np.asarray(geom.x), [car.a, car.a, -car.b, -car.b])
-    tf, tr = float(car.track_front), float(car.track_rear)
+    tf, tr = float(car.suspension.track_front), float(car.suspension.track_rear)
     np.testing.assert_allclose(np.asarray(geom.y), [tf / 2, -tf / 2, tr / 2, -tr / 2])
 
 
@@ -44,7 +42,7 @@ def test_deflection_signs(geom):
 
 
 def test_static_loads_and_preload(car, geom):
-    w = np.asarray(S.static_corner_loads(car))
+    w = np.asarray(S.static_corner_loads(car.mass, car.a, car.b))
     m_g = float(car.mass) * S.GRAVITY_MPS2
     assert w.sum() == pytest.approx(m_g, rel=1e-14)
     assert (w[0] + w[1]) == pytest.approx(m_g * float(car.b / (car.a + car.b)), rel=1e-14)
@@ -58,10 +56,13 @@ def test_roll_and_pitch_stiffness(car, geom):
     f = S.suspension_forces(geom, 0.0, phi, 0.0, 0.0, 0.0, 0.0, EPS)
     f0 = S.suspension_forces(geom, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, EPS)
     roll_moment = float(jnp.sum(geom.y * (f - f0)))
-    kf, kr = S.axle_roll_stiffness(car)
+    susp = car.suspension
+    kf, kr = S.axle_roll_stiffness(susp)
     assert roll_moment == pytest.approx(-float(kf + kr) * phi, rel=1e-12)
-    sf, _sr = S.spring_roll_stiffness(car)
-    assert float(sf) == pytest.approx(0.5 * float(car.k_spring_front) * float(car.track_front) ** 2)
+    sf, _sr = S.spring_roll_stiffness(susp)
+    assert float(sf) == pytest.approx(
+        0.5 * float(susp.k_spring_front) * float(susp.track_front) ** 2
+    )
     # Front-only roll moment = K_f phi (springs plus bar).
     front = float(jnp.sum((geom.y * (f - f0))[:2]))
     assert front == pytest.approx(-float(kf) * phi, rel=1e-12)
@@ -77,8 +78,9 @@ def test_jacking_signs(car, geom):
     # Left turn: positive lateral force at every wheel, the outer (right) ones larger.
     y = jnp.array([1000.0, 2000.0, 800.0, 1600.0])
     jack = np.asarray(S.jacking_forces(geom, y))
-    hf, hr = float(car.h_rc_front), float(car.h_rc_rear)
-    tf, tr = float(car.track_front), float(car.track_rear)
+    susp = car.suspension
+    hf, hr = float(susp.h_rc_front), float(susp.h_rc_rear)
+    tf, tr = float(susp.track_front), float(susp.track_rear)
     np.testing.assert_allclose(
         jack,
         [-1000 * hf / (tf / 2), 2000 * hf / (tf / 2), -800 * hr / (tr / 2), 1600 * hr / (tr / 2)],
@@ -106,11 +108,23 @@ def test_fixed_point_converges_and_is_consistent(car, geom):
     )
     _fz0, jack0 = S.solve_normal_loads(geom, f_susp, lateral, 0, EPS)
     np.testing.assert_allclose(np.asarray(jack0), 0.0)
-    no_rc = S.corner_geometry(
-        dataclasses.replace(car, h_rc_front=jnp.asarray(0.0), h_rc_rear=jnp.asarray(0.0))
-    )
+    no_rc_car = vehicle.replace_fields(car, h_rc_front=jnp.asarray(0.0), h_rc_rear=jnp.asarray(0.0))
+    no_rc = S.corner_geometry(no_rc_car.suspension, no_rc_car.mass, no_rc_car.a, no_rc_car.b)
     _fz_n, jack_n = S.solve_normal_loads(no_rc, f_susp, lateral, 10, EPS)
     np.testing.assert_allclose(np.asarray(jack_n), 0.0)
+
+
+def test_fixed_point_iterates_an_auxiliary_quantity_jointly(geom):
+    """With ``aux_init`` the lateral-force function maps ``(fz, aux)`` to ``(forces, aux)``;
+    the loads are those of the plain form and the auxiliary has passed through every pass."""
+    f_susp = S.suspension_forces(geom, 0.0, 0.03, 0.0, 0.0, 0.0, 0.0, EPS)
+    fz, jack = S.solve_normal_loads(geom, f_susp, lambda fz: 0.5 * fz, 10, EPS)
+    fz_a, jack_a, passes = S.solve_normal_loads(
+        geom, f_susp, lambda fz, n: (0.5 * fz, n + 1.0), 10, EPS, aux_init=jnp.asarray(0.0)
+    )
+    np.testing.assert_allclose(np.asarray(fz_a), np.asarray(fz), rtol=1e-14)
+    np.testing.assert_allclose(np.asarray(jack_a), np.asarray(jack), rtol=1e-14, atol=1e-12)
+    assert float(passes) == 10.0
 
 
 def test_fixed_point_is_a_rolled_loop_and_differentiable(geom):

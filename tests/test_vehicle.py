@@ -69,19 +69,23 @@ def test_static_equilibrium_every_derivative_vanishes(name):
 
 
 def test_static_equilibrium_with_other_springs_and_roll_centres(car):
-    p = dataclasses.replace(
-        car, k_spring_front=car.k_spring_front * 1.7, h_rc_front=car.h_rc_front + 0.05
+    p = V.replace_fields(
+        car,
+        k_spring_front=car.suspension.k_spring_front * 1.7,
+        h_rc_front=car.suspension.h_rc_front + 0.05,
     )
     p = V.with_roll_front_share(p, 0.6)
     ds = V.derivatives(V.static_state(p, 0.0), V.Controls.straight(), p)
     assert _max_abs(ds) < 1e-9 * G
 
 
-def test_straight_running_is_symmetric_and_ply_steer_is_small(car):
+def test_straight_running_is_symmetric_and_shifts_cancel_left_to_right(car):
     """At speed, no steer: no lateral motion with a tyre without shifts (left/right symmetric
-    model); set S1's ply-steer shift S_h = a9 Fz gives only a small lateral force."""
-    no_shift = dataclasses.replace(
-        car, tire=dataclasses.replace(car.tire, a9=jnp.asarray(0.0), a10=jnp.asarray(0.0))
+    model); with S1's shifts (S_h, S_v) the mirrored right tyres cancel the left ones: each
+    tyre carries a small side force, the car none (no pull to one side)."""
+    tp = car.wheels.tire
+    no_shift = V.replace_fields(
+        car, tire=dataclasses.replace(tp, a9=jnp.asarray(0.0), a10=jnp.asarray(0.0))
     )
     ds, out = V.evaluate(V.static_state(no_shift, 25.0), V.Controls.straight(), no_shift)
     for name in ("v", "r", "p", "phi", "y"):
@@ -93,9 +97,16 @@ def test_straight_running_is_symmetric_and_ply_steer_is_small(car):
     d_neg = V.derivatives(V.static_state(no_shift, 25.0), V.Controls.straight(-0.01), no_shift)
     for name in ("v", "r", "p"):
         assert float(getattr(d_pos, name)) == pytest.approx(-float(getattr(d_neg, name)), rel=1e-12)
-    # S1: ply steer (S_h = -0.002 deg/kN) pushes the car left by ~1.5e-3 g.
-    _, out_s1 = V.evaluate(V.static_state(car, 25.0), V.Controls.straight(), car)
-    assert 0.0 < float(out_s1.ay) < 0.03
+    # S1 has lateral shifts: every tyre carries a side force at zero slip (~5 N at 25 m/s,
+    # the formula's S_h and S_v) ...
+    ds_s1, out_s1 = V.evaluate(V.static_state(car, 25.0), V.Controls.straight(), car)
+    fy = np.asarray(out_s1.fy_tire)
+    assert np.all(np.abs(fy) > 1.0)
+    # ... mirrored on the right: zero net side force, yaw and roll moment.
+    assert fy[0] == pytest.approx(-fy[1], rel=1e-12) and fy[2] == pytest.approx(-fy[3], rel=1e-12)
+    for name in ("v", "r", "p"):
+        assert abs(float(getattr(ds_s1, name))) < 1e-9, name
+    assert abs(float(out_s1.ay)) < 1e-9
 
 
 # --------------------------------------------------------------------------------------------
@@ -137,7 +148,7 @@ def test_nose_dips_under_braking_and_lifts_under_drive(car):
     assert float(s_b.u) < 20.0 - 1.0 and float(s_d.u) > 20.0 + 1.0
     # Longitudinal load transfer: braking loads the front axle.
     out_b = V.outputs(s_b, brake, car)
-    w = suspension.static_corner_loads(car)
+    w = suspension.static_corner_loads(car.mass, car.a, car.b)
     assert float(out_b.fz[0]) > float(w[0]) + 100.0
 
 
@@ -154,7 +165,7 @@ def test_small_steer_yaw_rate_gain_matches_bicycle_model(car):
     and at 30 m/s the drag's pitch load transfer alone shifts the gain by ~4 %. The +-steer
     difference cancels the tyre's small ply-steer offset (S_h).
     """
-    p = dataclasses.replace(car, drag_area=jnp.asarray(0.0), rolling_resistance=jnp.asarray(0.0))
+    p = V.replace_fields(car, drag_area=jnp.asarray(0.0), rolling_resistance=jnp.asarray(0.0))
     speeds = jnp.array([10.0, 20.0, 30.0, 10.0, 20.0, 30.0])
     delta = 1e-3
     steers = jnp.array([delta] * 3 + [-delta] * 3)
@@ -179,7 +190,7 @@ def test_small_steer_yaw_rate_gain_matches_bicycle_model(car):
 def steady_turns(car):
     """Four steady turns on R = 100 m, vmapped: a_y = 4 m/s^2 with and without roll centres,
     and a_y = 6 m/s^2 at front roll shares 0.35 and 0.70."""
-    no_rc = dataclasses.replace(car, h_rc_front=jnp.asarray(0.0), h_rc_rear=jnp.asarray(0.0))
+    no_rc = V.replace_fields(car, h_rc_front=jnp.asarray(0.0), h_rc_rear=jnp.asarray(0.0))
     cars = [
         car,
         no_rc,
@@ -196,13 +207,17 @@ def _textbook_transfer(p, ay):
     kf, kr = (float(k) for k in V.roll_stiffness(p))
     m, a, b = float(p.mass), float(p.a), float(p.b)
     wheelbase = a + b
-    h_r = (float(p.h_rc_front) * b + float(p.h_rc_rear) * a) / wheelbase
+    sp = p.suspension
+    h_r = (float(sp.h_rc_front) * b + float(sp.h_rc_rear) * a) / wheelbase
     arm = float(p.h_cg) - h_r
     front = (
-        m * ay / float(p.track_front) * (arm * kf / (kf + kr) + b / wheelbase * float(p.h_rc_front))
+        m
+        * ay
+        / float(sp.track_front)
+        * (arm * kf / (kf + kr) + b / wheelbase * float(sp.h_rc_front))
     )
     rear = (
-        m * ay / float(p.track_rear) * (arm * kr / (kf + kr) + a / wheelbase * float(p.h_rc_rear))
+        m * ay / float(sp.track_rear) * (arm * kr / (kf + kr) + a / wheelbase * float(sp.h_rc_rear))
     )
     return front, rear
 
@@ -230,7 +245,8 @@ def test_steady_roll_angle_matches_roll_gradient(steady_turns, index):
     ay = float(out.ay[index])
     kf, kr = (float(k) for k in V.roll_stiffness(p))
     wheelbase = float(p.a + p.b)
-    h_r = (float(p.h_rc_front) * float(p.b) + float(p.h_rc_rear) * float(p.a)) / wheelbase
+    sp = p.suspension
+    h_r = (float(sp.h_rc_front) * float(p.b) + float(sp.h_rc_rear) * float(p.a)) / wheelbase
     expected = float(p.mass) * (float(p.h_cg) - h_r) * ay / (kf + kr)
     assert float(state.phi[index]) == pytest.approx(expected, rel=0.05)
     assert float(V.roll_gradient(p)) * ay == pytest.approx(expected, rel=1e-12)
@@ -304,13 +320,14 @@ def test_with_roll_front_share_keeps_total_and_is_differentiable(car):
         p = V.with_roll_front_share(car, share)
         assert float(V.roll_front_share(p)) == pytest.approx(share, rel=1e-12)
         assert sum(float(k) for k in V.roll_stiffness(p)) == pytest.approx(total, rel=1e-12)
-        assert float(p.k_arb_front) >= 0 and float(p.k_arb_rear) >= 0
+        assert float(p.suspension.k_arb_front) >= 0 and float(p.suspension.k_arb_rear) >= 0
     d = jax.grad(lambda s: V.roll_front_share(V.with_roll_front_share(car, s)))(0.6)
     assert float(d) == pytest.approx(1.0, rel=1e-12)
-    kf_grad = jax.grad(lambda s: V.with_roll_front_share(car, s).k_arb_front)(0.6)
+    kf_grad = jax.grad(lambda s: V.with_roll_front_share(car, s).suspension.k_arb_front)(0.6)
     assert float(kf_grad) == pytest.approx(total, rel=1e-12)
     lo, hi = V.achievable_roll_share_range(car)
-    assert lo < 0.25 and hi > 0.75  # the presets leave room for 0.25 .. 0.75
+    # the presets (0.28 .. 0.75) lie inside it at 85 kN m/rad of total roll stiffness
+    assert lo <= presets.OVERSTEER_ROLL_FRONT_SHARE and hi >= presets.UNDERSTEER_ROLL_FRONT_SHARE
 
 
 @pytest.mark.parametrize("share", [0.0, 1.0, -0.2, 0.1, 0.95, float("nan")])
@@ -321,13 +338,13 @@ def test_with_roll_front_share_rejects_unreachable_shares(car, share):
 
 def test_presets_differ_only_in_roll_distribution():
     base = presets.default_car()
+    names = [n for n in V.field_names() if n not in V.SUBSYSTEMS and n != "tire"]
     for other in (presets.understeer_car(), presets.oversteer_car()):
         diff = [
-            f.name
-            for f in dataclasses.fields(base)
-            if f.name != "tire"
-            and not np.array_equal(
-                np.asarray(getattr(base, f.name)), np.asarray(getattr(other, f.name))
+            n
+            for n in names
+            if not np.array_equal(
+                np.asarray(V.get_field(base, n)), np.asarray(V.get_field(other, n))
             )
         ]
         assert sorted(diff) == ["k_arb_front", "k_arb_rear"]
@@ -367,11 +384,11 @@ def test_check_grads_with_respect_to_parameters(car, cornering_state):
     s, c = cornering_state
 
     def f(mass_scale, share, k_scale, h_scale):
-        p = dataclasses.replace(
+        p = V.replace_fields(
             car,
             mass=car.mass * mass_scale,
-            k_spring_front=car.k_spring_front * k_scale,
-            h_rc_rear=car.h_rc_rear * h_scale,
+            k_spring_front=car.suspension.k_spring_front * k_scale,
+            h_rc_rear=car.suspension.h_rc_rear * h_scale,
         )
         p = V.with_roll_front_share(p, share)
         return _flat(V.derivatives(s, c, p))
@@ -397,14 +414,14 @@ def _low_speed_gradients(car, s, c):
         return jnp.sum(_flat(V.derivatives(state, c, car)) ** 2)
 
     def loss_params(mass, share, crr, drag):
-        p = dataclasses.replace(car, mass=mass, rolling_resistance=crr, drag_area=drag)
+        p = V.replace_fields(car, mass=mass, rolling_resistance=crr, drag_area=drag)
         return jnp.sum(_flat(V.derivatives(s, c, V.with_roll_front_share(p, share))) ** 2)
 
     value = _flat(V.derivatives(s, c, car))
     g_state = _flat(jax.grad(loss_state)(s))
     g_params = jnp.stack(
         jax.grad(loss_params, argnums=(0, 1, 2, 3))(
-            car.mass, 0.55, car.rolling_resistance, car.drag_area
+            car.mass, 0.55, car.resistance.rolling_resistance, car.resistance.drag_area
         )
     )
     jac = jax.jacfwd(lambda u: _flat(V.derivatives(dataclasses.replace(s, u=u), c, car)))(s.u)
@@ -437,7 +454,7 @@ def test_jit_and_vmap_over_cars_match_a_loop(car, cornering_state):
         V.with_roll_front_share(car, 0.3),
         V.with_roll_front_share(car, 0.55),
         V.with_roll_front_share(dataclasses.replace(car, mass=car.mass * 1.2), 0.7),
-        dataclasses.replace(car, h_rc_front=jnp.asarray(0.0), drag_area=jnp.asarray(0.0)),
+        V.replace_fields(car, h_rc_front=jnp.asarray(0.0), drag_area=jnp.asarray(0.0)),
     ]
     loop = [_flat(V.derivatives(s, c, p)) for p in cars]
     batched = jax.jit(jax.vmap(V.derivatives, in_axes=(None, None, 0)))(s, c, _stack(cars))
@@ -454,10 +471,14 @@ def test_pedal_controls_drive_the_rear_wheels(car):
     c = V.controls_from_pedals(car, s, 0.01, 0.5)
     assert float(c.drive_torque[0]) == 0.0 and float(c.drive_torque[2]) > 100.0
     c_b = V.controls_from_pedals(car, s, 0.0, -0.5)
-    assert float(c_b.brake_torque.sum()) == pytest.approx(0.5 * float(car.brake_torque_max))
+    assert float(c_b.brake_torque.sum()) == pytest.approx(0.5 * float(car.brakes.brake_torque_max))
     ds = V.derivatives(s, c_b, car)
     # The brake torque first decelerates the wheels (the tyre force follows with the slip).
-    expected = -np.asarray(c_b.brake_torque) / float(car.wheel_inertia)
+    # (The brake torque turns against the rotation through a smooth sign of width
+    # VehicleConfig.omega_eps_rad_s: at 58 rad/s it carries 99.76 % of the torque.)
+    omega = np.asarray(s.omega)
+    sign = omega / np.sqrt(omega**2 + V.VehicleConfig().omega_eps_rad_s ** 2)
+    expected = -np.asarray(c_b.brake_torque) * sign / float(car.wheels.wheel_inertia)
     np.testing.assert_allclose(np.asarray(ds.omega), expected, rtol=1e-3)
 
 
