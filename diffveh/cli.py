@@ -240,9 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Sub-command modules that register themselves (``register(subparsers)``)."""
-    from diffveh import cli_opt, cli_steady
+    from diffveh import cli_manoeuvre, cli_opt, cli_steady
 
-    return [cli_steady.register, cli_opt.register]
+    return [cli_steady.register, cli_opt.register, cli_manoeuvre.register]
 
 
 def main(argv=None) -> int:
