@@ -55,7 +55,11 @@ class SimConfig:
         t_max: [s] simulated time budget (fixes the number of steps); None: chosen from the
             track length (see :func:`n_steps_for`).
         record_every: record the time histories every this many steps.
-        smooth_gear: differentiable (softmax-weighted) gear choice instead of the hard one.
+        smooth_gear: differentiable (softmax-weighted) gear choice and smooth pedal split
+            instead of the hard ones. Default True: a shift then blends the two gears'
+            torques over about +-0.5 m/s of road speed (0.2-0.5 s at the accelerations of a
+            lap, the duration of a real upshift), so the drive torque, and with it the rear
+            tyres' utilisation, has no step at a shift.
         checkpoint: ``jax.checkpoint`` each step, so reverse-mode gradients store one carry
             per step and recompute the step (no effect on forward runs).
         vehicle: the vehicle model's static settings.
@@ -65,7 +69,7 @@ class SimConfig:
     method: str = "rk4"
     t_max: float | None = None
     record_every: int = 10
-    smooth_gear: bool = False
+    smooth_gear: bool = True
     checkpoint: bool = True
     vehicle: vehicle.VehicleConfig = vehicle.DEFAULT_CONFIG
 
@@ -185,10 +189,18 @@ def n_steps_for(track_or_length, config: SimConfig, limits=None) -> int:
     return config.record_every * math.ceil(n / config.record_every)
 
 
-def initial_state(vehicle_params: VehicleParams, track: Track, v0) -> LapState:
-    """On the reference line at s = 0, heading along it at speed ``v0``, wheels rolling."""
-    car = vehicle.static_state(vehicle_params, v0)
+def initial_state(vehicle_params: VehicleParams, track: Track, v0, curvature=None) -> LapState:
+    """On the reference line at s = 0, heading along it at speed ``v0``, wheels rolling.
+
+    The car starts in the linear model's steady turn of ``curvature`` (default: the track's
+    at s = 0; a lap passes the driver's previewed target curvature)
+    (:func:`diffveh.vehicle.steady_cornering_state`: yaw rate, lateral velocity, roll and
+    tyre slips), so that a lap starting on a curve does not begin with a yaw and tyre-slip
+    transient.
+    """
     tp = interpolate(track, jnp.zeros(()))
+    kappa = tp.curvature if curvature is None else curvature
+    car = vehicle.steady_cornering_state(vehicle_params, v0, kappa)
     car = dataclasses.replace(car, x=tp.x, y=tp.y, psi=tp.heading)
     zero = jnp.zeros_like(car.u)
     return LapState(car=car, s=zero, n=zero, dpsi=zero)
@@ -267,7 +279,9 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
     v_ref = sp.speed_profile(track, limits)
     length = track.length
     dt = config.dt
-    state0 = initial_state(vehicle_params, track, v_ref[0])
+    # Start in the steady turn the driver aims for (its previewed curvature at s = 0).
+    kappa0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0]).kappa_target
+    state0 = initial_state(vehicle_params, track, v_ref[0], kappa0)
     nan = jnp.full((), jnp.nan, dtype=state0.s.dtype)
 
     carry0 = {
@@ -333,15 +347,19 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
         c2["non_finite"] = c["non_finite"] | ~finite
         c2["off_s"] = jnp.where(off_now & jnp.isnan(c["off_s"]), st.s, c["off_s"])
         c2["spin_s"] = jnp.where(spin_now & jnp.isnan(c["spin_s"]), st.s, c["spin_s"])
-        c2["sum_n2"] = c["sum_n2"] + st.n * st.n
-        c2["count"] = c["count"] + 1.0
+        # Offset statistics weighted by the time each step spends before the finish line: the
+        # crossing step counts with its fraction, so RMS and smooth peak are continuous in
+        # the finish time (an integer step count jumps when the crossing moves a step).
+        weight = jnp.where(crossed, frac, 1.0)
+        c2["sum_n2"] = c["sum_n2"] + weight * st.n * st.n
+        c2["count"] = c["count"] + weight
         c2["max_n"] = jnp.maximum(c["max_n"], jnp.abs(st.n))
         c2["max_ay"] = jnp.maximum(c["max_ay"], jnp.abs(out.ay))
         c2["max_util"] = jnp.maximum(c["max_util"], jnp.max(out.utilisation))
         c2["max_excess"] = jnp.maximum(c["max_excess"], excess)
         # running log-sum-exp of |n| / tau for the smooth peak offset
         abs_n = smooth_abs(st.n, 1e-3) / PEAK_TAU_M
-        c2["lse_n"] = jnp.logaddexp(c["lse_n"], abs_n)
+        c2["lse_n"] = jnp.logaddexp(c["lse_n"], abs_n + jnp.log(weight + 1e-30))
         # track-limit penalty: integral of a softplus excess squared [m^2 s]
         soft = PENALTY_TAU_M * jax.nn.softplus(excess / PENALTY_TAU_M)
         c2["penalty"] = c["penalty"] + soft * soft * dt

@@ -30,9 +30,14 @@ Equations (:func:`derivatives`):
   ``dx = u cos psi - v sin psi``, ``dy = u sin psi + v cos psi``; ``dz = w``.
 * **Suspension and normal loads**: :mod:`diffveh.suspension` (2.22-2.27 and the jacking fixed
   point, 10 rolled passes by default).
-* **Tyres** (:mod:`diffveh.tire`, combined slip): contact-point velocity ``(u - psi_dot y_i,
-  v + psi_dot x_i)`` rotated into each wheel's frame by the road-wheel steer (2.52; the same
-  steer on both front wheels), forces rotated back to the body (2.53).
+* **Tyres** (:mod:`diffveh.tire`, combined slip; :mod:`diffveh.wheel` for the per-axle tyre
+  and the slip relaxation): contact-point velocity ``(u - psi_dot y_i - h_cg theta_dot,
+  v + psi_dot x_i + (h_cg - h_rc,i) phi_dot)`` (the wheels are linked to the body at the roll
+  centres laterally and at the ground longitudinally, so the body rolls about the roll axis
+  and pitches about the ground-level pitch centre) rotated into each wheel's frame by its
+  road-wheel angle (2.52; :mod:`diffveh.steering`: steer command, roll steer and compliance
+  steer, the latter iterated with the jacking fixed point), forces rotated back to the body
+  (2.53). Right-hand tyres are the mirror images of the left-hand ones.
 * **Wheel spin** (2.29): ``I_w domega/dt = tau_drive - tau_brake smooth_sign(omega) - Fx R``.
 * **Resistances**: ``F_drag = 0.5 rho CdA u |u|`` (smooth abs), ``F_roll = c_rr sum(Fz)
   smooth_sign(u)``; both may be zero.
@@ -48,8 +53,8 @@ Named simplifications (each small for a passenger car in normal driving):
   springs, via pitch).
 * No unsprung masses; the whole mass is sprung, the wheels only spin (I_w).
 * Moments are formed in the yaw-aligned frame and applied about the body axes (error of order
-  phi, theta); no tyre aligning moment; parallel steer (no Ackermann), no camber, no compliance
-  or roll steer; drag and rolling resistance act at the mass centre (no pitch moment).
+  phi, theta); no tyre aligning moment; parallel steer (no Ackermann), no camber; drag and
+  rolling resistance act at the mass centre (no pitch moment).
 * The deflection rate uses Euler-angle rates instead of body rates (see
   :mod:`diffveh.suspension`).
 * Standstill: the tyre formula's horizontal shifts (ply steer / conicity, S_h) are faded out
@@ -80,7 +85,7 @@ from diffveh import powertrain, resistance, steering, suspension, tire, wheel
 from diffveh.brakes import BrakeParams
 from diffveh.powertrain import PowertrainParams
 from diffveh.resistance import ResistanceParams
-from diffveh.safe import smooth_abs, smooth_clip, smooth_sign
+from diffveh.safe import smooth_abs, smooth_sign
 from diffveh.steering import SteeringParams
 from diffveh.suspension import GRAVITY_MPS2, SuspensionParams
 from diffveh.wheel import WheelParams
@@ -109,8 +114,10 @@ __all__ = [
     "roll_stiffness",
     "select_gear",
     "static_state",
+    "steady_cornering_state",
     "weight_front_share",
     "wheelbase",
+    "with_kinematic_slips",
     "with_roll_front_share",
     "with_weight_front_share",
 ]
@@ -606,6 +613,74 @@ def outputs(
     return evaluate(state, controls, params, config)[1]
 
 
+def with_kinematic_slips(params: VehicleParams, state: VehicleState, steer) -> VehicleState:
+    """``state`` with the tyres' relaxed slips set to the kinematic slips at ``steer``.
+
+    The lateral slip becomes ``v_y / |v_x|`` of each wheel (front wheels at the commanded
+    steer, no roll or compliance steer) and the slip ratio ``(omega R - v_x) / |v_x|``: the
+    steady state the relaxation would reach at constant velocities. Used to start a lap or
+    a test without a start-up transient of the slips.
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> p = default_car()
+        >>> s = with_kinematic_slips(p, static_state(p, 20.0), 0.02)
+    """
+    geom = suspension.corner_geometry(params.suspension, params.mass, params.a, params.b)
+    vx_b = state.u - state.r * geom.y
+    vy_b = state.v + state.r * geom.x
+    zero = jnp.zeros_like(jnp.asarray(steer, dtype=vx_b.dtype))
+    sin_d = suspension.per_wheel(jnp.sin(steer) + zero, zero)
+    cos_d = suspension.per_wheel(jnp.cos(steer) + zero, zero + 1.0)
+    vx_w = cos_d * vx_b + sin_d * vy_b
+    vy_w = -sin_d * vx_b + cos_d * vy_b
+    v_abs = smooth_abs(vx_w, DEFAULT_CONFIG.slip_v_eps_mps)
+    return dataclasses.replace(
+        state,
+        slip_lat=vy_w / v_abs,
+        slip_long=(state.omega * params.wheels.wheel_radius - vx_w) / v_abs,
+    )
+
+
+def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> VehicleState:
+    """:func:`static_state` turned into the linear model's steady turn of ``curvature``.
+
+    Yaw rate ``u kappa``; roll ``dphi/da_y a_y`` (:func:`roll_gradient`); tyre slips at
+    which each axle carries its steady share of ``m a_y`` (front ``b / L``, rear ``a / L``)
+    with the tyres' own cornering stiffness (:func:`diffveh.bicycle.tyre_cornering_stiffness`);
+    lateral velocity from the rear axle's kinematics including its roll and compliance steer.
+    Small-angle, linear: a start close to, not exactly at, the 10-DOF car's steady state,
+    so that a lap on a curve does not begin with a step of the tyres' relaxed slips.
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> s = steady_cornering_state(default_car(), 20.0, 0.01)  # R = 100 m, 4 m/s^2
+    """
+    from diffveh import bicycle
+
+    car = static_state(params, speed_mps)
+    u = car.u
+    r = u * curvature
+    ay = u * r
+    length = wheelbase(params)
+    y_front = params.mass * ay * params.b / length
+    y_rear = params.mass * ay * params.a / length
+    c_front, c_rear = bicycle.tyre_cornering_stiffness(params)
+    phi = roll_gradient(params) * ay
+    st = params.steering
+    delta_rear = st.roll_steer_rear * phi + st.compliance_steer_rear * y_rear
+    slip_front = -y_front / c_front  # ISO: the lateral force is -C tan(alpha)
+    slip_rear = -y_rear / c_rear
+    v = u * (slip_rear + delta_rear) + params.b * r
+    return dataclasses.replace(
+        car,
+        r=r,
+        v=v,
+        phi=phi,
+        slip_lat=suspension.per_wheel(slip_front, slip_rear),
+    )
+
+
 def static_state(params: VehicleParams, speed_mps=0.0) -> VehicleState:
     """State at the static ride height, heading along +x at ``speed_mps``, wheels rolling.
 
@@ -637,8 +712,10 @@ def static_state(params: VehicleParams, speed_mps=0.0) -> VehicleState:
     )
 
 
-#: [-] width of the smooth throttle / brake split of :func:`pedal_torques` (``smooth=True``).
-PEDAL_BLEND = 1e-3
+#: [-] pedal travel (fraction of full travel) over which the smooth split of
+#: :func:`pedal_torques` (``smooth=True``) builds up the throttle or the brake: the actuators'
+#: free travel, ~5 mm of a 120 mm pedal (see :func:`pedal_torques`).
+PEDAL_BLEND = 0.04
 
 
 def pedal_torques(
@@ -647,9 +724,19 @@ def pedal_torques(
     """Map one pedal signal t in [-1, 1] (SPEC section 6) to drive and brake torques per wheel.
 
     ``t > 0`` is throttle (:func:`diffveh.powertrain.drive_torques`), ``t < 0`` brake
-    (:func:`diffveh.brakes.brake_torques`). With ``smooth=True`` the split is smooth
-    (smooth clip of width :data:`PEDAL_BLEND`) and the gear choice too; ``gear`` (0-based
-    index) selects a gear explicitly.
+    (:func:`diffveh.brakes.brake_torques`); ``gear`` (0-based index) selects a gear explicitly.
+
+    ``smooth=False``: throttle ``clip(t, 0, 1)``, brake ``clip(-t, 0, 1)`` (a kink at t = 0).
+    ``smooth=True`` (and the smooth gear choice): throttle ``r(t)``, brake ``r(-t)`` with
+    ``r(x) = x smoothstep(x / w)`` (:func:`diffveh.powertrain.pedal_ramp`), C1, exact for
+    ``|t| >= w``, and never throttle and brake at once. The width ``w =`` :data:`PEDAL_BLEND`
+    ``= 0.04`` of the pedal travel is sized by the actuators, not by numerics: a brake pedal
+    has a few mm of free travel before the master cylinder pushes the pads onto the discs
+    (typically 3-6 mm of 100-150 mm), and the first few per cent of throttle travel open the
+    throttle progressively (cable slack, the drive-by-wire pedal's dead zone), so between
+    lifting off the throttle and the brake biting there are ~5 mm (~4 %) of travel where the
+    torque builds up gradually. With the driver's law ``t = tanh(0.2 e_u^3)`` the band is
+    ``|e_u| < (0.04 / 0.2)^(1/3) = 0.58 m/s`` of speed error.
 
     Returns:
         ``(drive_torque, brake_torque)``, each (4,) [N m].
@@ -660,8 +747,8 @@ def pedal_torques(
         >>> drive, brake = pedal_torques(default_car(), -0.5, jnp.full(4, 50.0), 17.2)
     """
     if smooth:
-        throttle = smooth_clip(pedal, 0.0, 1.0, PEDAL_BLEND)
-        brake = smooth_clip(-pedal, 0.0, 1.0, PEDAL_BLEND)
+        throttle = powertrain.pedal_ramp(pedal, PEDAL_BLEND)
+        brake = powertrain.pedal_ramp(-pedal, PEDAL_BLEND)
     else:
         throttle = jnp.clip(pedal, 0.0, 1.0)
         brake = jnp.clip(-pedal, 0.0, 1.0)
