@@ -1,15 +1,33 @@
-"""Documented default vehicles assembled from ``shared/params-source/`` (SPEC section 9).
+"""Documented default vehicles assembled from the CommonRoad, Chrono and Pacejka sources below.
 
 Three presets that differ *only* in the front share of the total roll stiffness (the thesis's
-handling-balance knob, SPEC section 3):
+handling-balance knob), and one that oversteers in the linear range. Measured on the 100 m
+constant-radius test (``diffveh steady-state``, RK4 1 ms; docs/physics.md section 3a):
 
-=============  ==============  ===================================================
-name           roll front      character on the 100 m constant-radius test
-=============  ==============  ===================================================
-``default``    0.55            mild understeer (near neutral at low a_y)
-``understeer`` 0.75            understeer, strongly so towards the limit
-``oversteer``  0.28            oversteer at the limit
-=============  ==============  ===================================================
+====================  ==========  ========================  ==========  ==============
+name                  roll front  K_us 0.5-2 m/s^2          at 4 m/s^2  near the limit
+====================  ==========  ========================  ==========  ==============
+``default``           0.55        1.75 deg/g (lin. 1.65)    2.09        +7.0 deg/g
+``understeer``        0.75        1.78 deg/g (lin. 1.65)    2.43        +9.1 deg/g
+``oversteer``         0.28        1.70 deg/g (lin. 1.65)    1.64        -6.1 deg/g
+``oversteer-linear``  0.55        -0.68 deg/g (lin. -0.77)  -0.54       +2.5 deg/g
+====================  ==========  ========================  ==========  ==============
+
+The thesis's pair understeers alike below about 3 m/s^2 (the split acts through load
+transfer and the tyres' load sensitivity) and diverges towards the limit, where the
+``oversteer`` car counter-steers. Roll gradient 3.45 deg/g for all (3.41 oversteer-linear).
+
+Balance levers of the default car (*chosen*, typical orders of magnitude for a saloon, which
+Gillespie, "Fundamentals of Vehicle Dynamics", 1992, ch. 6, lists as understeer contributions;
+no source gives these values for this car): roll steer 0.08 rad/rad front and 0.04 rear
+(both understeer), lateral-force compliance steer 0.10 deg/kN front and 0.05 rear (both
+understeer), rear cornering-stiffness scale 1.10 (rear tyres 10 % stiffer than the front ones
+at equal load, as wider or higher-pressure rear tyres give; Milliken & Milliken 1995, ch. 5).
+Together with S1's nearly load-proportional cornering stiffness (0.08 deg/g from the tyres
+alone) they give the linear 1.65 deg/g, inside the 1-4 deg/g of road cars. Tyre relaxation
+lengths 0.5 m lateral and 0.25 m longitudinal (*typical*, Pacejka 2012 ch. 7 gives lengths of
+the order of the contact patch to half a wheel radius) and carcass damping 4 ms (*chosen*:
+damping ratio ~0.4 of the wheel's tyre mode at rest, see :mod:`diffveh.wheel`).
 
 Provenance of the default passenger car (every value that has no source is marked *typical*):
 
@@ -25,10 +43,10 @@ Provenance of the default passenger car (every value that has no source is marke
 * Roll-centre heights: CommonRoad gives none (``h_raf = h_rar = 0``). *Typical* values for a
   passenger car with strut / double-wishbone front and multi-link rear: 0.08 m front, 0.12 m
   rear (rear above front: the usual forward-down inclined roll axis).
-* Total roll stiffness: *chosen* 100 000 N m/rad, i.e. a roll gradient of
-  ``m (h_cg - h_r) / K`` = 2.93 deg/g, typical of a sporty saloon. The springs alone give
+* Total roll stiffness: *chosen* 85 000 N m/rad, i.e. a roll gradient of
+  ``m (h_cg - h_r) / K`` = 3.45 deg/g, typical of a saloon (3-7 deg/g). The springs alone give
   23 516 N m/rad front and 18 265 N m/rad rear, so with non-negative anti-roll bars (given as
-  axle roll stiffness in N m/rad) the front share can be set anywhere in 0.235 .. 0.817.
+  axle roll stiffness in N m/rad) the front share can be set anywhere in 0.277 .. 0.785.
 * Engine: Chrono sedan ``projectchrono-chrono/data/vehicle/sedan/powertrain/
   Sedan_EngineSimpleMap.json`` (BSD-3-Clause), "Map Full Throttle" from 1000 to 6500 rpm
   (the -10 rpm point is dropped; below 1000 rpm the clutch slips, ``engine_min_speed``).
@@ -65,7 +83,12 @@ from diffveh.resistance import ResistanceParams
 from diffveh.steering import SteeringParams
 from diffveh.suspension import SuspensionParams
 from diffveh.tire import load_tire_set
-from diffveh.vehicle import VehicleParams, with_roll_front_share
+from diffveh.vehicle import (
+    VehicleParams,
+    replace_fields,
+    with_roll_front_share,
+    with_weight_front_share,
+)
 from diffveh.wheel import WheelParams
 
 __all__ = [
@@ -77,6 +100,7 @@ __all__ = [
     "default_car",
     "get_preset",
     "oversteer_car",
+    "oversteer_linear_car",
     "preset_names",
     "understeer_car",
 ]
@@ -232,10 +256,40 @@ def oversteer_car() -> VehicleParams:
     return _base_car(OVERSTEER_ROLL_FRONT_SHARE)
 
 
+OVERSTEER_LINEAR_WEIGHT_FRONT_SHARE = 0.42
+"""Static front weight share of ``oversteer-linear`` [-] (rear-engined layout)."""
+OVERSTEER_LINEAR_CORNERING_SCALE_REAR = 0.85
+"""Rear cornering-stiffness scale of ``oversteer-linear`` [-]."""
+
+
+def oversteer_linear_car() -> VehicleParams:
+    """A car that oversteers in the linear range: :func:`default_car` with the mass centre
+    moved back to a 42/58 front/rear split (a rear-engined layout), rear tyres of 15 % less
+    cornering stiffness than the front ones (the opposite of the usual rear-biased tyre
+    fitment), and no roll or compliance steer. Linear understeer gradient about -0.8 deg/g,
+    critical speed about 43 m/s (module docstring for the measured figures).
+
+    Example:
+        >>> p = oversteer_linear_car()
+    """
+    car = with_weight_front_share(
+        _base_car(DEFAULT_ROLL_FRONT_SHARE), OVERSTEER_LINEAR_WEIGHT_FRONT_SHARE
+    )
+    return replace_fields(
+        car,
+        cornering_scale_rear=jnp.asarray(OVERSTEER_LINEAR_CORNERING_SCALE_REAR, dtype=float),
+        roll_steer_front=jnp.asarray(0.0, dtype=float),
+        roll_steer_rear=jnp.asarray(0.0, dtype=float),
+        compliance_steer_front=jnp.asarray(0.0, dtype=float),
+        compliance_steer_rear=jnp.asarray(0.0, dtype=float),
+    )
+
+
 PRESETS = {
     "default": default_car,
     "understeer": understeer_car,
     "oversteer": oversteer_car,
+    "oversteer-linear": oversteer_linear_car,
 }
 """Named presets: name -> function returning :class:`~diffveh.vehicle.VehicleParams`."""
 

@@ -501,7 +501,8 @@ def summarise(params: VehicleParams, run: CircleRun, cfg: SteadyStateConfig = St
         "linear_model_understeer_gradient_deg_per_g": float(
             bicycle.understeer_gradient_deg_per_g(params)
         ),
-        "understeer_gradient_at_4mps2_deg_per_g": k_4 * _DEG_PER_G,
+        # None when the run did not reach 3.5-4.5 m/s^2 (strict JSON: no NaN)
+        "understeer_gradient_at_4mps2_deg_per_g": k_4 * _DEG_PER_G if math.isfinite(k_4) else None,
         "limit_understeer_gradient_deg_per_g": k_top * _DEG_PER_G,
         "critical_speed_mps": critical,
         "linear_model_critical_speed_mps": critical_lin,

@@ -201,14 +201,20 @@ def test_four_jacking_iterations_give_the_same_lap(car, stadium):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(track_io.shipped_tracks()))
-def test_every_shipped_circuit_completed_and_not_faster_than_profile(car, name):
+def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
+    """Every preset but oversteer-linear (whose critical speed, ~45 m/s, lies within the
+    default profile's 50 m/s) completes every circuit on track, never faster than the
+    profile. (oversteer-linear, measured with scripts/preset_laps.py: completes ten of the
+    eleven with about twice the offsets, and spins on Spa, where the profile reaches 50 m/s.)"""
     trk, _ = track_io.load_track(name)
     limits = sp.SpeedProfileParams()
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
-    res = simulate.simulate_lap(car, drv.make_driver(car), trk, limits, cfg)
-    assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
     t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
-    assert float(res.lap_time) >= t_profile
+    for preset in ("default", "understeer", "oversteer"):
+        car = presets.get_preset(preset)
+        res = simulate.simulate_lap(car, drv.make_driver(car), trk, limits, cfg)
+        assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun), preset
+        assert float(res.lap_time) >= t_profile, preset
 
 
 @pytest.mark.slow

@@ -188,8 +188,10 @@ def test_cli_json_and_plot(capsys, tmp_path):
     )
     captured = capsys.readouterr()
     assert status == 0
-    result = json.loads(captured.out)
+    result = json.loads(captured.out, parse_constant=lambda c: pytest.fail(f"bare {c} in JSON"))
     for key in (
+        "understeer_gradient_at_4mps2_deg_per_g",
+        "critical_speed_mps",
         "understeer_gradient_deg_per_g",
         "linear_model_understeer_gradient_deg_per_g",
         "max_lateral_acceleration_mps2",
@@ -199,6 +201,8 @@ def test_cli_json_and_plot(capsys, tmp_path):
     ):
         assert key in result
     assert result["vehicle"] == "oversteer" and result["radius_m"] == 60.0
+    assert result["critical_speed_mps"] is None  # the thesis's oversteer car understeers here
+    assert result["understeer_gradient_at_4mps2_deg_per_g"] is None  # the run stops at 2.5
     assert result["max_lateral_acceleration_mps2"] == pytest.approx(2.5, abs=0.1)
     p = presets.oversteer_car()
     assert result["roll_gradient_deg_per_g"] == pytest.approx(
