@@ -335,19 +335,3 @@ def run_manoeuvre(args) -> int:
         return 0
     _print_text(args.kind, str(args.vehicle), summary)
     return 0
-
-
-def main(argv=None) -> int:
-    """Stand-alone entry (``python -m diffveh.cli_manoeuvre ...``), same behaviour as the CLI."""
-    parser = argparse.ArgumentParser(prog="diffveh")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, FileExistsError) as err:
-        print(f"diffveh: error: {err}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
