@@ -7,12 +7,14 @@ constant-radius test (``diffveh steady-state``, RK4 1 ms; docs/physics.md sectio
 ====================  ==========  ========================  ==========  ==============
 name                  roll front  K_us 0.5-2 m/s^2          at 4 m/s^2  near the limit
 ====================  ==========  ========================  ==========  ==============
-``default``           0.55        1.75 deg/g (lin. 1.65)    2.09        +7.0 deg/g
-``understeer``        0.75        1.78 deg/g (lin. 1.65)    2.43        +9.1 deg/g
-``oversteer``         0.28        1.70 deg/g (lin. 1.65)    1.64        -6.1 deg/g
-``oversteer-linear``  0.55        -0.68 deg/g (lin. -0.77)  -0.54       +2.5 deg/g
+``default``           0.55        1.72 deg/g (lin. 1.65)    2.09        +7.0 deg/g
+``understeer``        0.75        1.76 deg/g (lin. 1.65)    2.43        +9.1 deg/g
+``oversteer``         0.28        1.67 deg/g (lin. 1.65)    1.64        -6.1 deg/g
+``oversteer-linear``  0.55        -0.72 deg/g (lin. -0.77)  -0.54       +2.5 deg/g
 ====================  ==========  ========================  ==========  ==============
 
+(K_us 0.5-2 m/s^2 from steady turns, ISO 4138's discrete-speed method; the other columns from
+the slow speed ramp of ``diffveh steady-state``.)
 The thesis's pair understeers alike below about 3 m/s^2 (the split acts through load
 transfer and the tyres' load sensitivity) and diverges towards the limit, where the
 ``oversteer`` car counter-steers. Roll gradient 3.45 deg/g for all (3.41 oversteer-linear).

@@ -86,24 +86,27 @@ def test_weight_split_lever_moves_the_mass_centre_at_fixed_wheelbase(car):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["default", "understeer", "oversteer", "oversteer-linear"])
 def test_linear_model_matches_the_measured_gradient(name):
-    """ISO 4138 constant radius, fit over 0.5-2 m/s^2, against the bicycle model."""
+    """ISO 4138 constant radius (R = 100 m), discrete-speed method: steady turns at
+    a_y = 0.5, 1, 1.5, 2 m/s^2 (20 s each, vmapped); the slope of steer against a_y is
+    within 10 % of the bicycle model's gradient, and so is the critical speed."""
     p = presets.get_preset(name)
-    cfg = steady_state.SteadyStateConfig(ay_end_mps2=3.0)
-    s = steady_state.summarise(p, steady_state.constant_radius_test(p, cfg), cfg)
-    measured = s["understeer_gradient_deg_per_g"]
-    linear = s["linear_model_understeer_gradient_deg_per_g"]
-    # oversteer-linear: 12 % measured (-0.68 vs -0.77 deg/g); the same +0.1 deg/g offset as
-    # the other presets, from the tyres' load sensitivity, is a larger share of a smaller
-    # gradient. Its own linear limit agrees to 1 % at 0.3-0.8 m/s^2 (below).
-    rel = 0.15 if name == "oversteer-linear" else 0.10
-    assert measured == pytest.approx(linear, rel=rel)
-    if name == "oversteer-linear":
-        low = steady_state.SteadyStateConfig(ay_end_mps2=3.0, fit_range_mps2=(0.3, 0.8))
-        s_low = steady_state.summarise(p, steady_state.constant_radius_test(p, low), low)
-        assert s_low["understeer_gradient_deg_per_g"] == pytest.approx(linear, rel=0.03)
-        assert s["critical_speed_mps"] is not None and 35.0 < s["critical_speed_mps"] < 55.0
+    ays = np.array([0.5, 1.0, 1.5, 2.0])
+    speeds = jnp.asarray(np.sqrt(ays * 100.0))
+    _, out, steer = jax.vmap(lambda u: steady_state.hold_circle(p, 100.0, u, duration_s=20.0))(
+        speeds
+    )
+    ay = np.asarray(out.ay)
+    np.testing.assert_allclose(ay, ays, rtol=0.02)
+    measured = float(np.polyfit(ay, np.asarray(steer), 1)[0])  # rad per m/s^2
+    linear = float(bicycle.understeer_gradient(p))
+    assert measured == pytest.approx(linear, rel=0.10)
+    length = float(p.a + p.b)
+    if linear < 0:
+        assert math.sqrt(-length / measured) == pytest.approx(
+            float(bicycle.critical_speed(p)), rel=0.10
+        )
     else:
-        assert s["critical_speed_mps"] is None
+        assert measured > 0
 
 
 # --------------------------------------------------------------------------------------------
