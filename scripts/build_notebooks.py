@@ -102,7 +102,8 @@ The chain of models (every equation, with its source and sign convention, is in
   `kappa_ref = kappa_t - (2 xi omega u sin(dpsi) + omega^2 d) / u^2`; pedal
   `t = tanh(0.2 e_u^3)` (throttle > 0 > brake).
 * **Vehicle** (thesis ch. 2): six body degrees of freedom and four wheel spins, lumped
-  suspension with roll centres and jacking forces, Pacejka '89 tyres with combined slip.
+  suspension with roll centres and jacking forces, roll steer and lateral-force compliance
+  steer, Pacejka '89 tyres with combined slip and first-order slip relaxation.
 * **Lap**: the pose is integrated in track (Frenet) coordinates,
   `ds/dt = (u cos(dpsi) - v sin(dpsi)) / (1 - n kappa)`, `dn/dt = u sin(dpsi) + v cos(dpsi)`,
   in a fixed-length `lax.scan`; the lap time is the finish-line crossing interpolated within
@@ -154,10 +155,13 @@ show(plot_track.track_figure(trk, raw, limits, v_ref))
 ## Car and driver
 
 The `default` preset is a BMW 320i chassis (CommonRoad vehicle 2) with the Chrono sedan
-powertrain and Pacejka '89 tyre set S1 on all four wheels; the `understeer` and `oversteer`
-presets differ from it only in the front share of the total roll stiffness (0.75 and 0.28
-instead of 0.55). The driver's skill multiplier scales the mass of its internal yaw-plane
-model (1.0 = perfect knowledge).
+powertrain and Pacejka '89 tyre set S1 on all four wheels (10 % more cornering stiffness at
+the rear); with its roll steer and compliance steer it understeers at about 1.65 deg/g in the
+linear range (table below). The `understeer` and `oversteer` presets differ from it only in
+the front share of the total roll stiffness (0.75 and 0.28 instead of 0.55); a fourth,
+`oversteer-linear` (mass centre moved back, softer rear tyres), oversteers already in the
+linear range. The driver's skill multiplier scales the mass of its internal yaw-plane model
+(1.0 = perfect knowledge).
 """),
     code("""
 car = presets.get_preset("default")
@@ -288,8 +292,11 @@ The **utilisation** is `sqrt((Fx / Fx_peak)^2 + (Fy / Fy_peak)^2)`: 0 unloaded, 
 
 **Steady-state circle** (ISO 4138 constant radius): steer against lateral acceleration; the
 linear yaw-plane model gives `delta = L / R + K_us a_y` (thesis eq. 3.5) with
-`K_us = (m / L)(b / C_f - a / C_r)` (thesis eq. 3.3), the axle cornering stiffnesses taken at
-static load. The lateral load transfer per axle is
+`K_us = (m / L)(b / C_f - a / C_r) + (eps_f + eps_r) dphi/da_y` (thesis eq. 3.3 plus roll
+steer, `diffveh.bicycle`): the axle cornering stiffnesses are taken at static load, with the
+axle's cornering-stiffness scale and softened (front) or stiffened (rear) by the
+lateral-force compliance steer; `eps` are the roll-steer coefficients. The lateral load
+transfer per axle is
 `dFz_f = m a_y / t_f [ (h_cg - h_r) K_phi,f / (K_phi,f + K_phi,r) + (b / L) h_rf ]` (rear
 likewise): raising the front share of the roll stiffness moves load transfer to the front
 axle, and because the tyre's grip grows less than linearly with load, that axle loses grip:
@@ -460,6 +467,7 @@ closed-loop steer that holds the radius, until the car can no longer hold it. RK
 """),
     code("""
 cfg = ss.SteadyStateConfig(radius_m=100.0)
+lo, hi = cfg.fit_range_mps2
 PRESETS = ["understeer", "default", "oversteer"]
 runs, summaries = {}, {}
 t0 = time.perf_counter()
@@ -475,7 +483,9 @@ for name, sm in summaries.items():
             "preset": name,
             "roll front share": round(sm["roll_front_share"], 3),
             "K_us linear model [deg/g]": round(sm["linear_model_understeer_gradient_deg_per_g"], 3),
-            "K_us 10-DOF, 0.5-3 m/s^2 [deg/g]": round(sm["understeer_gradient_deg_per_g"], 3),
+            f"K_us 10-DOF, {lo:g}-{hi:g} m/s^2 [deg/g]": round(
+                sm["understeer_gradient_deg_per_g"], 3
+            ),
             "K_us near the limit [deg/g]": round(sm["limit_understeer_gradient_deg_per_g"], 2),
             "max a_y [m/s^2]": round(sm["max_lateral_acceleration_mps2"], 3),
             "roll gradient [deg/g]": round(sm["roll_gradient_deg_per_g"], 3),
@@ -578,9 +588,10 @@ accurate, and compares six signals over the lap (SPEC sec. 8):
 The setups differ only in the front share of the total roll stiffness (0.75 and 0.28). The
 driver's skill is the accuracy of its internal steady-state yaw-plane model: its feedforward
 steer is `delta_ff = L kappa_ref + K_us,int u^2 kappa_ref` with
-`K_us,int = (m_int / L)(b / C_f - a / C_r)` (thesis eqs. 3.3 and 3.5), and the multiplier
-scales the believed mass, `m_int = multiplier * m`, so a driver with multiplier 1.5 expects
-50 % more understeer steer than the model predicts. The curvature feedback
+`K_us,int = (m_int / L)(b / C_f - a / C_r) + roll steer` (thesis eqs. 3.3 and 3.5), and the
+multiplier scales the believed mass, `m_int = multiplier * m` (roll steer included, its
+understeer grows with the mass), so a driver with multiplier 1.5 expects 50 % more understeer
+steer than the linear model predicts. The curvature feedback
 `K_p (kappa_ref - r / u)` and the offset correction `-(2 xi omega u sin(dpsi) + omega^2 d) / u^2`
 (thesis eqs. 3.6-3.10) make up the difference.
 
@@ -768,8 +779,8 @@ speed profile.
 
 **Reverse mode**: `jax.jacrev` of `p -> (J, T)` runs the lap forward once and then backward;
 `jax.checkpoint` on each step (on by default in `SimConfig`) stores one carry per step and
-recomputes the step in the backward pass, which keeps memory below 1 GB at about four times
-the forward time.
+recomputes the step in the backward pass, which keeps memory below 1 GB at a few times the
+forward time (measured below).
 **Central differences**: `dJ/dp_i ~ (J(p + h e_i) - J(p - h e_i)) / (2 h)` with
 `h = 1e-4 |p_i|`; the truncation error is `O(h^2)`, the rounding error about
 `eps |J| / h` (`eps` = 2.2e-16 in float64), both far below the gradients here. Two laps per
@@ -777,16 +788,15 @@ parameter.
 
 Why the lap is smooth enough for either: fixed time steps, the pose integrated in track
 coordinates (no nearest-point search), the smooth (softmax) gear choice (`smooth_gear=True`),
-smooth limits in the tyre, driver and speed profile. Not everything is smooth, though: the
-RMS offset is averaged over the steps before the finish, a count that changes by one when the
-lap time moves across a step boundary, and the engine's torque map is piecewise linear with a
-cut at the rev limit (see the section on `a_lat_max` below).
+smooth limits in the tyre, driver and speed profile, and a C1 engine map, clutch and rev
+limiter (`diffveh.powertrain`), and offset statistics weighted by the time each step spends
+before the finish line (the finish-crossing step counts with its fraction), so that the RMS
+offset is continuous in the lap time too (see the section on `a_lat_max` below).
 """),
     code(SETUP),
     code(JAX_X64),
     code(
         """
-import dataclasses
 import time
 
 import jax.numpy as jnp
@@ -892,44 +902,33 @@ for i, (n, u) in enumerate(zip(NAMES, UNITS, strict=True)):
 display(Markdown(markdown_table(rows)))
 """),
     md(r"""
-## Where the two differ: `a_lat_max`, and why
+## `a_lat_max` at four step sizes
 
 The lateral limit of the speed profile moves the whole speed history of the lap, and with it
-the engine speed. The engine's full-load torque is a piecewise-linear map (`jnp.interp` of the
-Chrono sedan's table) cut to zero above 6500 rpm, and the smooth gear choice gives every gear
-a weight, so the drive torque has kinks and a small jump along the lap: in discrete time the
-lap is then a piecewise-smooth function of `a_lat_max`. Reverse mode gives the exact
-derivative of the smooth piece the lap is on; a central difference measures the secant across
-whatever pieces lie within `+-h`. Below: the central difference of the lap time at four step
-sizes, for the default car and for the same car with a flat 370 N m torque curve and its last
-map point moved far above any engine speed reached (no rev cut), beside forward-mode AD
-(`jax.jvp`) of each.
+the lap time, by seconds per m/s^2, far more than any other parameter, so a central
+difference's `+-h` can move the finish across several 2 ms steps. The objective stays
+continuous there: the RMS offset weights each step by its time before the finish line, the
+finish-crossing step with its fraction. Below: the central differences of both costs at four
+step sizes beside the reverse-mode values, and how far each step moves the lap time.
 """),
     code("""
-smooth_engine = vehicle.replace_fields(
-    car,
-    engine_torques=jnp.full_like(car.powertrain.engine_torques, 370.0),
-    engine_speeds=car.powertrain.engine_speeds.at[-1].set(3000.0),  # rad/s: no rev cut
-)
-
-
-def lap_time_of(c, a_lat):
-    return lap(c, driver.make_driver(c), sp.SpeedProfileParams(a_lat_max=a_lat)).lap_time
-
-
-lap_time_jit = jax.jit(lap_time_of)
-tangent = jax.jit(lambda c, a: jax.jvp(lambda x: lap_time_of(c, x), (a,), (1.0,))[1])
 a0 = float(p0[4])
-rows = []
+fd_a = {}
 t0 = time.perf_counter()
-for label, c in [("default car", car), ("flat torque, no rev cut", smooth_engine)]:
-    row = {"car": label, "dT/da AD (jvp)": f"{float(tangent(c, a0)):.6g}"}
-    for rel_h in (1e-3, 1e-4, 1e-5, 1e-6):
-        h = rel_h * a0
-        d = (float(lap_time_jit(c, a0 + h)) - float(lap_time_jit(c, a0 - h))) / (2 * h)
-        row[f"FD h = {rel_h:g} a"] = f"{d:.6g}"
+for rel_h in (1e-3, 1e-4, 1e-5, 1e-6):
+    e = jnp.zeros(len(NAMES)).at[4].set(rel_h * a0)
+    fd_a[rel_h] = (np.asarray(forward(p0 + e)) - np.asarray(forward(p0 - e))) / (2 * rel_h * a0)
+print(f"{2 * len(fd_a)} laps in {time.perf_counter() - t0:.0f} s")
+rows = []
+for k, label in enumerate(["objective J", "lap time T"]):
+    row = {"d/d a_lat_max": label, "AD (jacrev)": f"{jac[k, 4]:.6g}"}
+    for rel_h, d in fd_a.items():
+        row[f"FD h = {rel_h:g} a"] = f"{d[k]:.6g}"
     rows.append(row)
-print(f"{time.perf_counter() - t0:.0f} s")
+row = {"d/d a_lat_max": "lap-time shift +-h dT/da [ms]", "AD (jacrev)": ""}
+for rel_h in fd_a:
+    row[f"FD h = {rel_h:g} a"] = f"{1e3 * abs(jac[1, 4]) * rel_h * a0:.3g}"
+rows.append(row)
 display(Markdown(markdown_table(rows)))
 """),
     md(r"""
@@ -1019,7 +1018,7 @@ Two ways to find the best share for each skill:
    choice), so that both methods optimise the same function.
 2. **Gradient descent** (`optimise.problem.LapProblem` and `optimise.adam.Adam`): optax Adam on
    an unconstrained `z` with `share = lo + (hi - lo) sigmoid(z)`, so the share never leaves its
-   box (the shares reachable with non-negative anti-roll bars, here 0.25 .. 0.817); the gradient
+   box (the shares reachable with non-negative anti-roll bars, here 0.277 .. 0.785); the gradient
    `dJ/dshare` is reverse-mode through the whole lap, chained through the sigmoid.
 
 How close to the tyre's limit the driver drives matters: the sweep runs at the default lateral
@@ -1052,7 +1051,7 @@ from optimise.problem import GRAD_CONFIG, LapProblem
 TRACK = "Norisring" if SMALL else "windsor_f463"
 trk, _ = track_io.load_track(TRACK)
 car = presets.get_preset("default")
-SHARES = np.round(np.linspace(0.3, 0.8, 6 if SMALL else 11), 4)
+SHARES = np.round(np.linspace(0.28, 0.78, 6 if SMALL else 11), 4)  # within 0.277 .. 0.785
 A_LAT = [7.0, 9.0]
 SKILLS = [1.0, 1.25, 1.5] if SMALL else [0.8, 1.0, 1.25, 1.5, 2.0]
 t0 = time.perf_counter()
@@ -1130,7 +1129,7 @@ continues the first one's history).
 """),
     code("""
 A_OPT = 9.0
-PHASES = [(0.3, 6), (0.05, 5)] if SMALL else [(0.3, 8), (0.05, 10)]  # (learning rate, steps)
+PHASES = [(0.3, 7), (0.05, 5)] if SMALL else [(0.3, 8), (0.05, 10)]  # (learning rate, steps)
 limits = sp.SpeedProfileParams(a_lat_max=A_OPT)
 problem = LapProblem.create(trk, car, limits, ["roll_front_share"])
 adam = Adam(problem.loss, problem.space, lr=PHASES[0][0])
@@ -1198,7 +1197,7 @@ ax.plot(SKILLS, adam_best, "s--", label=f"Adam, a_lat_max {A_OPT:g}")
 ax.axhline(0.55, color="0.6", lw=0.8, label="default preset (0.55)")
 ax.set_xlabel("driver skill multiplier (internal-model mass) [-]")
 ax.set_ylabel("optimal front roll-stiffness share [-]")
-ax.set_ylim(0.3, 0.8)
+ax.set_ylim(0.25, 0.8)
 ax.grid(alpha=0.3)
 ax.legend(fontsize=8)
 show(fig)
@@ -1225,17 +1224,17 @@ SUMMARIES = {
   1 m); its tightest corner has `|kappa| = 0.080 1/m`, a radius of about 12.5 m.
 * With the default limits (a_lat 7, brake 7, drive 3 m/s^2, v_max 50 m/s) the reference profile
   laps in 118.12 s. The closed-loop lap of the default car with a perfect-knowledge driver
-  takes 124.64 s, 5.5 % slower, and is clean: completed, never off track, no spin.
+  takes 124.54 s, 5.4 % slower, and is clean: completed, never off track, no spin.
 * Why slower than its own reference: the driver's target is the minimum of the reference over
   its preview, so it brakes before the profile does (the target curve lies below the reference
   ahead of every corner), and the cubic pedal law only acts on a speed error: the car runs on
-  average 0.37 m/s below its target (RMS error 1.12 m/s). The pedal is above 5 % throttle in
+  average 0.36 m/s below its target (RMS error 1.12 m/s). The pedal is above 5 % throttle in
   53 % of the records and above 5 % brake in 26.5 %.
-* The path is tight: RMS offset 0.164 m, peak 0.604 m against 3.5 m of half width. The peak
-  lateral acceleration, 7.67 m/s^2, slightly exceeds the profile's 7 m/s^2 (transients), and
-  the largest tyre utilisation is 0.906: at these limits the tyres keep some grip in reserve.
-* Cost on this 2-core CPU: 3.2 s for the first call (compilation included), 1.06 s per lap of
-  90 000 Euler steps afterwards.
+* The path is tight: RMS offset 0.132 m, peak 0.483 m against 3.5 m of half width. The peak
+  lateral acceleration, 7.51 m/s^2, slightly exceeds the profile's 7 m/s^2 (transients), and
+  the largest tyre utilisation is 0.856: at these limits the tyres keep some grip in reserve.
+* Cost on this shared 2-core CPU: 3.8 s for the first call (compilation included), 1.6 s per
+  lap of 90 000 Euler steps afterwards.
 """,
     "SUMMARY02": r"""
 * The implementation reproduces the five spot values of set S1 to 0.1 N.
@@ -1246,99 +1245,111 @@ SUMMARIES = {
   stiffness falls from 120.1 to 111.5 and 101.6 kN/rad. Lateral load transfer costs grip.
 * Combined slip stays inside the friction ellipse of the pure-slip peaks: the largest
   `(Fx/D_x)^2 + (Fy/D_y)^2` on the 4 deg sweep is 1.0000.
-* Circle test: the linear bicycle model gives the same 0.083 deg/g for all three presets,
-  because it takes the cornering stiffnesses at static load and cannot see the roll-stiffness
-  distribution. The 10-DOF model, with load transfer, understeers more at low lateral
-  acceleration and in the order of the front share: 0.267 deg/g (understeer, share 0.75),
-  0.209 (default, 0.55), 0.131 (oversteer, 0.28). Near the limit they part: +7.24, +4.79 and
-  -9.21 deg/g; the oversteer preset's steer falls and then collapses, the understeer preset's
-  rises steeply. The default balance holds the most lateral acceleration, 9.31 m/s^2, against
-  8.58 (understeer) and 8.82 (oversteer): each extreme saturates one axle first.
-* The roll gradient is 2.93 deg/g for every preset (total roll stiffness fixed), matching the
-  model formula (2.931 deg/g).
-* At 4.0 m/s^2 the model's per-wheel load transfer matches the textbook split within 0.5 N on
-  every axle (front 1267.7 / 966.8 / 560.7 N against 1267.3 / 966.5 / 560.3 N, rear 554.3 /
-  860.2 / 1273.1 N against 554.8 / 860.7 / 1273.6 N): the roll-stiffness share moves load
+* Circle test: the linear bicycle model gives the same 1.65 deg/g of understeer for all three
+  presets (0.41 deg/g of it roll steer, 0.12 rad/rad x 3.45 deg/g of roll; the rest from the
+  tyres and the compliance steer), because it takes the cornering stiffnesses at static load
+  and cannot see the roll-stiffness distribution. The 10-DOF model, with load transfer,
+  understeers slightly more at low lateral acceleration (0.5-2 m/s^2) and in the order of the
+  front share: 1.785 deg/g (understeer, share 0.75), 1.75 (default, 0.55), 1.705 (oversteer,
+  0.28). Near the limit they part: +9.06, +7.05 and -6.15 deg/g; the oversteer preset's steer
+  falls from about 6.5 m/s^2 on and then collapses, the understeer preset's rises steeply.
+  The default balance holds the most lateral acceleration, 9.30 m/s^2, against 8.57
+  (understeer) and 8.89 (oversteer): each extreme saturates one axle first.
+* The roll gradient is 3.45 deg/g for every preset (total roll stiffness fixed at
+  85 000 N m/rad), matching the model formula (3.448 deg/g).
+* At 4.0 m/s^2 the model's per-wheel load transfer matches the textbook split within 0.7 N on
+  every axle (front 1267.9 / 967.0 / 560.8 N against 1267.4 / 966.5 / 560.4 N, rear 554.2 /
+  860.2 / 1273.1 N against 554.9 / 860.8 / 1273.7 N): the roll-stiffness share moves load
   transfer between the axles, the jacking fixed point supplies the geometric part.
 """,
     "SUMMARY03": r"""
-* All six laps completed on track. The understeer setup laps in 124.649-124.650 s, the
-  oversteer setup in 124.744-124.746 s: 0.095 s (0.08 %) slower, at every multiplier.
-* The driver's skill hardly matters. From multiplier 1.0 to 1.5 the lateral offset changes by
-  at most 7.5 mm (understeer) and 6.1 mm (oversteer), the steer by at most 0.062 deg and
-  0.039 deg, the lap time by -1.6 ms and -2.4 ms; the RMS offset even falls slightly (0.1670 to
-  0.1655 m, and 0.1660 to 0.1649 m). This is the thesis's finding of only a marginal
-  difference, reproduced.
-* Why so little: both setups have the same linear understeer gradient (0.0828 deg/g), so the
-  drivers' internal models do not depend on the setup (0.0828, 0.1035, 0.1242 deg/g for the
-  three multipliers), and the understeer term of the feedforward is small beside the
-  geometric `L kappa`: at 7 m/s^2 it is 0.0828 deg/g x 7 / 9.81 = 0.059 deg, and a 50 % error
-  on it 0.03 deg. The feedback (`omega` = 4 rad/s, `K_p` = 4) absorbs the rest.
-* The setup matters more than the skill: understeer against oversteer differ by up to 8.1 cm
-  in offset (RMS 1.4 cm) and 2.17 deg in steer (RMS 0.44 deg); the oversteer car needs less
-  steer in the corners, as its handling diagram (notebook 02) predicts.
-* The understeer car's tyres never exceed 0.95 utilisation (peak 0.918). The oversteer car's
-  most loaded tyre is above 0.95 in about 4.8 % of the records, almost always the rear-left,
-  driven wheel, and the driver is on the throttle in 69 % of those records: with more of the
-  load transfer at the rear, the rear tyres run out of grip first when they also drive.
+* All six laps completed on track. The understeer setup laps in 124.518-124.544 s, the
+  oversteer setup in 124.583-124.616 s: 64-72 ms (0.05-0.06 %) slower at each multiplier.
+* The driver's skill hardly changes the lap. From multiplier 1.0 to 1.5 the lap time falls by
+  26 ms (understeer) and 34 ms (oversteer) and the steer changes by at most 0.27 and 0.33 deg
+  (RMS 0.03 and 0.04 deg). The path moves more: the offset by up to 7.1 and 6.4 cm, and the
+  RMS offset falls (0.1327 to 0.1186 m, and 0.1379 to 0.1254 m), so the driver who expects
+  more understeer follows the line a little better. For the lap and the steer this is the
+  thesis's finding of only a marginal difference, reproduced.
+* Why so little: both setups have the same linear understeer gradient (1.6496 deg/g), so the
+  drivers' internal models do not depend on the setup (1.6496, 2.0621, 2.4745 deg/g for the
+  three multipliers), and the feedback (`omega` = 4 rad/s, `K_p` = 4) absorbs the error of
+  the feedforward: at 7 m/s^2 multiplier 1.5 adds 0.825 deg/g x 7 / 9.81 = 0.59 deg of
+  feedforward steer, and the steer actually driven differs by at most 0.33 deg. That the
+  larger multiplier helps is consistent with notebook 02: the 10-DOF car understeers more
+  than the linear model (more so towards the limit), so a driver who overestimates the
+  linear model's understeer is closer to the real car.
+* The setup matters more than the skill for the steer and the lap time, not for the path:
+  understeer against oversteer differ by up to 1.56 deg in steer (RMS 0.40-0.41 deg) and by
+  64-72 ms, but by at most 4.8 cm in offset (RMS 1.2-1.5 cm), less than multiplier 1.5 moves
+  the understeer car (7.1 cm, RMS 2.4 cm). The oversteer car needs less steer in the corners
+  (peak 12.6 against 13.7 deg), as its handling diagram (notebook 02) predicts.
+* The understeer car's tyres never exceed 0.95 utilisation (peak 0.929). The oversteer car's
+  most loaded tyre is above 0.95 in 5.6-5.8 % of the records, almost always the rear-left,
+  driven wheel, and the driver is on the throttle in 74-75 % of those records: with more of
+  the load transfer at the rear, the rear tyres run out of grip first when they also drive.
 """,
     "SUMMARY04": r"""
-* For four of the five parameters reverse-mode AD and central differences (h = 1e-4 of the
-  value) agree to 1e-5 relative or better for the objective (worst: `xi`, 1.0e-5) and to
-  9e-5 for the lap time, through 75 000 steps of the car, the jacking fixed point, the tyres,
-  the driver and the speed profile. The Jacobian of both costs (two backward passes) cost 7.3
-  forward laps in this run, about 3.6 per cost; its first call, compilation included, 21 s.
-* `a_lat_max` is the exception, 2.8 % (J) and 3.1 % (T) apart. The step study shows why: for
-  the default car the central difference reaches the AD value (-3.5286 s per m/s^2) only at
-  h = 1e-6 of the value; from 1e-5 to 1e-3 it measures secants of -3.41 to -3.43. With a flat
-  torque curve and no rev cut the two agree to 3e-3 at h = 1e-4 and to 1.2e-4 at 1e-5 (AD
-  -3.4302). So most of the difference comes from the engine's piecewise-linear torque map and
-  its cut at the rev limit: AD is the exact slope of the smooth piece the lap is on, the
-  secant the better guide over larger steps. Either gives the same direction and a size
-  within 3 %.
+* Reverse-mode AD and central differences (h = 1e-4 of the value) agree for all five
+  parameters and both costs, through 75 000 steps of the car, the jacking fixed point, the
+  tyres, the driver and the speed profile: to 5e-7 relative or better for four of them
+  (worst: the roll-stiffness share's lap-time derivative, 4.6e-7), to 9.0e-5 (objective) and
+  8.8e-5 (lap time) for `a_lat_max`. The Jacobian of both costs (two backward passes) cost
+  11.0 forward laps in this run, about 5.5 per cost, on a machine shared with other jobs
+  (the timings vary from run to run); its first call, compilation included, 25 s.
+* `a_lat_max` moves the finish by whole steps, and the objective's differences follow its
+  gradient all the same: -3.27877 and -3.27883 at h = 1e-3 and 1e-4 of the value (the lap
+  time moves by 23.8 and 2.38 ms, one or more 2 ms steps), -3.27913, the AD value, at 1e-5
+  and 1e-6. No jump of the RMS offset where the finish crosses a step boundary: the crossing
+  step counts with its fraction. The lap time's own differences lie as close to its gradient
+  (-3.39594 and -3.396 against -3.39629), so the remaining ~1e-4 at the larger steps belongs to
+  the lap time, not to the offset term.
 * What the gradients say about each parameter, at the default setup on Norisring:
-  * `a_lat_max` sets the pace: +1 % (0.07 m/s^2) saves 247 ms of lap time (234 ms of
-    objective), about 3.4-3.5 s per m/s^2. How hard the reference profile asks is by far the
+  * `a_lat_max` sets the pace: +1 % (0.07 m/s^2) saves 238 ms of lap time (230 ms of
+    objective), about 3.3-3.4 s per m/s^2. How hard the reference profile asks is by far the
     strongest lever.
   * `omega` and `xi` trade precision against time: a stiffer offset loop (+1 % `omega`) lowers
-    the objective by 9.9 ms (less offset) but costs 2.0 ms of lap time; more damping (+1 %
-    `xi`) raises the objective by 2.3 ms but saves 1.6 ms of lap time. A likely reason: a
+    the objective by 8.8 ms (less offset) but costs 2.1 ms of lap time; more damping (+1 %
+    `xi`) raises the objective by 2.7 ms but saves 1.7 ms of lap time. A likely reason: a
     looser loop lets the car drift towards the inside of corners, where
     `ds/dt = (...) / (1 - n kappa)` advances faster; the lap time rewards that, the RMS-offset
     term penalises it.
   * `K_p` barely matters here: +1 % changes the objective by 0.28 ms and the lap time by
     -0.10 ms (as the driver tuning found, docs/driver.md).
   * The roll-stiffness share matters little at this lateral limit: +1 % changes the objective
-    by +0.14 ms and the lap time by -0.04 ms. The two costs pull in opposite directions: in
-    the scan the objective falls towards the lower shares (97.2379 s at 0.51) while the lap
-    time is flat at 95.9333 s from 0.55 to 0.59. Notebook 05 shows that the balance matters
-    much more when the driver drives closer to the tyres' limit.
+    by +0.13 ms and the lap time by -0.025 ms. The two costs pull in opposite directions: in
+    the scan the objective falls towards the lower shares (97.0656 s at 0.51) while the lap
+    time stays within 0.4 ms of 95.8805 s from 0.51 to 0.59. Notebook 05 shows that the
+    balance matters much more when the driver drives closer to the tyres' limit.
 """,
     "SUMMARY05": r"""
 * All 36 laps of the sweep completed on track (Norisring, small settings).
-* At the default lateral limit (7 m/s^2) the setup hardly matters: over shares 0.3 to 0.8 the
-  objective varies by 20 ms and the lap time by 13 ms (of about 96 s). The best share for the
-  objective is 0.50; for the lap time alone it is 0.572 (the RMS-offset term prefers the
-  lower share, as the gradients of notebook 04 say).
-* At 9 m/s^2 the balance matters: the objective varies by 0.46 s and the lap time by 0.39 s
-  across the grid, worst at the oversteering end (0.3). The best share is 0.587 by the sweep
-  (parabola on a 0.1 grid) and 0.577 by Adam. From 0.35, Adam reached the optimum region in
-  6 large steps (learning rate 0.3) and settled in 5 small ones (0.05); over the second
-  phase the objective changed by less than 0.4 ms, with a gradient of -0.005 s per unit
-  share at the best point: the objective is flat between about 0.57 and 0.59.
-* The optimum does not move with the driver's skill: the refined shares agree within 0.001
-  for multipliers 1.0, 1.25 and 1.5 at both limits, and Adam's best point is 0.5772 for all
-  three. Skill only shifts the objective as a whole, by about 6.4 ms per 0.25 of multiplier
-  at 9 m/s^2 (minimum 91.9176, 91.9111, 91.9048 s) and about 3.3 ms at 7 m/s^2, through a slightly
-  smaller offset; the lap times at Adam's optimum differ by less than 1 ms (90.1429 to
-  90.1421 s).
+* At the default lateral limit (7 m/s^2) the setup hardly matters: over shares 0.28 to 0.78
+  the objective varies by 14-15 ms and the lap time by 11 ms (of about 96 s). The best share
+  for the objective is 0.47-0.48; for the lap time alone it is 0.57 (the RMS-offset term
+  prefers the lower share, as the gradients of notebook 04 say).
+* At 9 m/s^2 the balance matters: the objective varies by 0.47-0.48 s and the lap time by
+  0.40 s across the grid, worst at the oversteering end (0.28). The best share is 0.590-0.593
+  by the sweep (parabola on a 0.1 grid through a V-shaped minimum) and 0.583-0.584 by Adam.
+  From 0.35, Adam reached the optimum region in 7 large steps (learning rate 0.3) and
+  settled in 5 small ones (0.05); over the second phase the objective changed by less than
+  0.7 ms, with a gradient of -0.006 to -0.020 s per unit share at the best point: the
+  objective is flat near the optimum, and Adam's best J equals the sweep's best grid point
+  (0.58) to 0.1 ms.
+* The optimum hardly moves with the driver's skill: for multipliers 1.0, 1.25 and 1.5 the
+  refined shares agree within 0.003 at 9 m/s^2 and within 0.011 at 7 m/s^2, and Adam's best
+  point is 0.583-0.584 for all three. Skill shifts the objective as a whole, by about 64 ms
+  per 0.25 of multiplier at 9 m/s^2 (minimum 91.6185, 91.5486, 91.4901 s) and about 30 ms at
+  7 m/s^2, mostly through a smaller offset (the driver who expects more understeer follows
+  the line better, as in notebook 03); the lap times at Adam's optimum differ by 13 ms
+  (90.1098 to 90.0968 s).
 * So, for this machine driver with its stiff feedback loop, the best roll-stiffness
-  distribution depends on how close to the limit it drives (about 0.50 at 7 m/s^2, 0.58 at
-  9 m/s^2 for this objective), not on how well it knows the car's mass: the thesis's marginal
-  difference between skills holds up under optimisation. The default preset's 0.55 lies
-  between the two optima. Limits of this study: one short circuit, one set of driver gains,
-  one objective; the full settings (`DIFFVEH_NB_SMALL=0`) run the thesis course with more
-  shares and skills 0.8 to 2.0.
+  distribution depends on how close to the limit it drives (about 0.48 at 7 m/s^2, 0.58-0.59
+  at 9 m/s^2 for this objective), not on how well it knows the car's mass: the thesis's
+  marginal difference between skills holds up under optimisation. The default preset's 0.55
+  lies between the two optima. Limits of this study: one short circuit, one set of driver
+  gains, one objective; the full settings (`DIFFVEH_NB_SMALL=0`) run the thesis course with
+  more shares and skills 0.8 to 2.0.
 """,
 }
 
