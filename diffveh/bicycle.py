@@ -86,11 +86,9 @@ def axle_cornering_stiffness(params: VehicleParams):
 
 def roll_steer_gradient(params: VehicleParams):
     """Understeer from roll steer, ``(eps_f + eps_r) m (h_cg - h_r) / K_phi`` [rad per m/s^2]."""
-    susp = params.suspension
-    length = params.a + params.b
-    h_r = (susp.h_rc_front * params.b + susp.h_rc_rear * params.a) / length
-    kf, kr = suspension.axle_roll_stiffness(susp)
-    roll_gradient = params.mass * (params.h_cg - h_r) / (kf + kr)
+    roll_gradient = suspension.roll_gradient(
+        params.suspension, params.mass, params.a, params.b, params.h_cg
+    )
     return (params.steering.roll_steer_front + params.steering.roll_steer_rear) * roll_gradient
 
 

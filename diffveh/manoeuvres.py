@@ -70,7 +70,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from diffveh import bicycle, integrate, powertrain, vehicle
+from diffveh import bicycle, integrate, powertrain, resistance, vehicle
 from diffveh.suspension import GRAVITY_MPS2
 from diffveh.vehicle import DEFAULT_CONFIG, VehicleConfig, VehicleParams
 
@@ -445,13 +445,6 @@ def _record_every(dt: float, sample_dt) -> int:
 # --------------------------------------------------------------------------------------------
 
 
-def _resistance_force(params: VehicleParams, speed):
-    """Straight-running resistance at ``speed`` [N]: drag + rolling resistance."""
-    res = params.resistance
-    drag = 0.5 * res.air_density * res.drag_area * speed * speed
-    return drag + res.rolling_resistance * params.mass * GRAVITY_MPS2
-
-
 def _pedal_for_force(params: VehicleParams, car: vehicle.VehicleState, force):
     """Pedal in [-1, 1] that asks for a longitudinal wheel force ``force`` [N] (module doc)."""
     r_w = params.wheels.wheel_radius
@@ -496,7 +489,7 @@ def _simulate(
     ``record_every`` steps (dict of arrays, leading axis ``n_records + 1``)."""
     stepper = integrate.METHODS[method]
     car0 = vehicle.static_state(params, speed)
-    force0 = _resistance_force(params, speed)
+    force0 = resistance.level_road_resistance(params.resistance, params.mass, speed, GRAVITY_MPS2)
     pedal0 = _pedal_for_force(params, car0, force0)  # ISO fixed pedal (speed_control=False)
 
     def pedal_of(y, t):

@@ -292,18 +292,18 @@ def _params_from_table(table: dict, path) -> VehicleParams:
     params = replace_fields(params, tire=dataclasses.replace(tp, **overrides))
 
     _check_consistency(params, path, table)
-    if "weight_front_share" in table:
-        share = _number(path, "weight_front_share", table["weight_front_share"], "a number")
-        try:
-            params = with_weight_front_share(params, share)
-        except ValueError as err:
-            raise ValueError(f"{path}: key 'weight_front_share': {err}") from None
-    if "roll_front_share" in table:
-        share = _number(path, "roll_front_share", table["roll_front_share"], "a number in (0, 1)")
-        try:
-            params = with_roll_front_share(params, share)
-        except ValueError as err:
-            raise ValueError(f"{path}: key 'roll_front_share': {err}") from None
+    # Derived levers, after the plain keys (the roll split keeps the file's total roll
+    # stiffness): weight split first, since it moves a and b.
+    for key, setter, expected in (
+        ("weight_front_share", with_weight_front_share, "a number"),
+        ("roll_front_share", with_roll_front_share, "a number in (0, 1)"),
+    ):
+        if key in table:
+            share = _number(path, key, table[key], expected)
+            try:
+                params = setter(params, share)
+            except ValueError as err:
+                raise ValueError(f"{path}: key '{key}': {err}") from None
     return params
 
 

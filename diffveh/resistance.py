@@ -14,7 +14,7 @@ import jax
 
 from diffveh.safe import smooth_abs, smooth_sign
 
-__all__ = ["ResistanceParams", "resistance_forces"]
+__all__ = ["ResistanceParams", "level_road_resistance", "resistance_forces"]
 
 
 @jax.tree_util.register_dataclass
@@ -52,3 +52,16 @@ def resistance_forces(params: ResistanceParams, u, sum_fz, speed_eps):
     drag = 0.5 * params.air_density * params.drag_area * u * smooth_abs(u, speed_eps)
     rolling = params.rolling_resistance * sum_fz * smooth_sign(u, speed_eps)
     return drag, rolling
+
+
+def level_road_resistance(params: ResistanceParams, mass, speed, gravity):
+    """Drag plus rolling resistance [N] of a car running straight at ``speed`` >= 0 on a
+    level road, ``0.5 rho C_d A u^2 + c_rr m g`` (the force a speed hold must supply).
+
+    Example:
+        >>> p = ResistanceParams(drag_area=0.63, air_density=1.2, rolling_resistance=0.01)
+        >>> round(float(level_road_resistance(p, 1093.3, 20.0, 9.81)), 1)
+        258.5
+    """
+    drag = 0.5 * params.air_density * params.drag_area * speed * speed
+    return drag + params.rolling_resistance * mass * gravity

@@ -43,7 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from diffveh import bicycle, integrate, vehicle
+from diffveh import bicycle, integrate, resistance, vehicle
 from diffveh.safe import safe_norm, smooth_clip, smooth_relu
 from diffveh.suspension import GRAVITY_MPS2, per_wheel
 from diffveh.vehicle import Controls, VehicleParams, VehicleState
@@ -256,9 +256,7 @@ def _rig_rhs(params: VehicleParams, cfg: SteadyStateConfig, speed_fn):
 def _initial_rig_state(params: VehicleParams, radius, speed) -> _RigState:
     car = vehicle.static_state(params, speed)
     car = dataclasses.replace(car, r=car.u / radius)
-    res = params.resistance
-    resist = 0.5 * res.air_density * res.drag_area * speed**2
-    resist = resist + res.rolling_resistance * params.mass * GRAVITY_MPS2
+    resist = resistance.level_road_resistance(params.resistance, params.mass, speed, GRAVITY_MPS2)
     ay = speed**2 / radius
     steer0 = bicycle.understeer_gradient(params) * ay
     return _RigState(car=car, steer_int=jnp.asarray(steer0), speed_int=jnp.asarray(resist))

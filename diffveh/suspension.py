@@ -60,6 +60,8 @@ __all__ = [
     "jacking_forces",
     "normal_loads",
     "per_wheel",
+    "roll_axis_height",
+    "roll_gradient",
     "solve_normal_loads",
     "spring_roll_stiffness",
     "static_corner_loads",
@@ -319,3 +321,23 @@ def axle_roll_stiffness(params: SuspensionParams):
     """
     sf, sr = spring_roll_stiffness(params)
     return sf + params.k_arb_front, sr + params.k_arb_rear
+
+
+def roll_axis_height(params: SuspensionParams, a, b):
+    """Roll-axis height at the mass centre, ``h_r = (h_rf b + h_rr a) / L`` [m] (thesis 2.22).
+
+    Args:
+        params: suspension parameters (roll-centre heights).
+        a, b: [m] mass centre to front and rear axle.
+    """
+    return (params.h_rc_front * b + params.h_rc_rear * a) / (a + b)
+
+
+def roll_gradient(params: SuspensionParams, mass, a, b, h_cg):
+    """Steady roll angle per lateral acceleration, ``m (h_cg - h_r) / K_phi`` [rad per m/s^2].
+
+    The roll moment of the lateral tyre forces about the roll axis over the total roll
+    stiffness (the overturning moment of the displaced mass centre is neglected).
+    """
+    kf, kr = axle_roll_stiffness(params)
+    return mass * (h_cg - roll_axis_height(params, a, b)) / (kf + kr)

@@ -80,8 +80,8 @@ import math
 import jax
 import jax.numpy as jnp
 
+from diffveh import bicycle, powertrain, resistance, steering, suspension, tire, wheel
 from diffveh import brakes as brakes_mod
-from diffveh import powertrain, resistance, steering, suspension, tire, wheel
 from diffveh.brakes import BrakeParams
 from diffveh.powertrain import PowertrainParams
 from diffveh.resistance import ResistanceParams
@@ -117,7 +117,6 @@ __all__ = [
     "steady_cornering_state",
     "weight_front_share",
     "wheelbase",
-    "with_kinematic_slips",
     "with_roll_front_share",
     "with_weight_front_share",
 ]
@@ -196,7 +195,7 @@ def get_field(params: VehicleParams, name: str):
 
     Example:
         >>> from diffveh.presets import default_car
-        >>> float(get_field(default_car(), "wheel_radius"))
+        >>> round(float(get_field(default_car(), "wheel_radius")), 6)
         0.344
     """
     if name not in FIELD_OWNER:
@@ -613,35 +612,6 @@ def outputs(
     return evaluate(state, controls, params, config)[1]
 
 
-def with_kinematic_slips(params: VehicleParams, state: VehicleState, steer) -> VehicleState:
-    """``state`` with the tyres' relaxed slips set to the kinematic slips at ``steer``.
-
-    The lateral slip becomes ``v_y / |v_x|`` of each wheel (front wheels at the commanded
-    steer, no roll or compliance steer) and the slip ratio ``(omega R - v_x) / |v_x|``: the
-    steady state the relaxation would reach at constant velocities. Used to start a lap or
-    a test without a start-up transient of the slips.
-
-    Example:
-        >>> from diffveh.presets import default_car
-        >>> p = default_car()
-        >>> s = with_kinematic_slips(p, static_state(p, 20.0), 0.02)
-    """
-    geom = suspension.corner_geometry(params.suspension, params.mass, params.a, params.b)
-    vx_b = state.u - state.r * geom.y
-    vy_b = state.v + state.r * geom.x
-    zero = jnp.zeros_like(jnp.asarray(steer, dtype=vx_b.dtype))
-    sin_d = suspension.per_wheel(jnp.sin(steer) + zero, zero)
-    cos_d = suspension.per_wheel(jnp.cos(steer) + zero, zero + 1.0)
-    vx_w = cos_d * vx_b + sin_d * vy_b
-    vy_w = -sin_d * vx_b + cos_d * vy_b
-    v_abs = smooth_abs(vx_w, DEFAULT_CONFIG.slip_v_eps_mps)
-    return dataclasses.replace(
-        state,
-        slip_lat=vy_w / v_abs,
-        slip_long=(state.omega * params.wheels.wheel_radius - vx_w) / v_abs,
-    )
-
-
 def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> VehicleState:
     """:func:`static_state` turned into the linear model's steady turn of ``curvature``.
 
@@ -656,8 +626,6 @@ def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> Vehic
         >>> from diffveh.presets import default_car
         >>> s = steady_cornering_state(default_car(), 20.0, 0.01)  # R = 100 m, 4 m/s^2
     """
-    from diffveh import bicycle
-
     car = static_state(params, speed_mps)
     u = car.u
     r = u * curvature
@@ -808,8 +776,7 @@ def roll_front_share(params: VehicleParams):
 
 def roll_axis_height(params: VehicleParams):
     """Roll-axis height at the mass centre, ``h_r = (h_rf b + h_rr a) / L`` [m] (thesis 2.22)."""
-    susp = params.suspension
-    return (susp.h_rc_front * params.b + susp.h_rc_rear * params.a) / wheelbase(params)
+    return suspension.roll_axis_height(params.suspension, params.a, params.b)
 
 
 def roll_gradient(params: VehicleParams):
@@ -819,8 +786,7 @@ def roll_gradient(params: VehicleParams):
     axis over the total roll stiffness; the overturning moment of the displaced mass centre is
     neglected, see :func:`overturning_ratio`).
     """
-    kf, kr = roll_stiffness(params)
-    return params.mass * (params.h_cg - roll_axis_height(params)) / (kf + kr)
+    return suspension.roll_gradient(params.suspension, params.mass, params.a, params.b, params.h_cg)
 
 
 def overturning_ratio(params: VehicleParams):

@@ -111,7 +111,7 @@ def extra_bounds() -> dict[str, tuple[float, float]]:
 
 
 def _vehicle_fields() -> set[str]:
-    return set(vehicle.field_names()) - set(vehicle.SUBSYSTEMS)
+    return set(vehicle.field_names())
 
 
 EXTRA_NAMES = tuple(extra_bounds())

@@ -338,7 +338,7 @@ def test_with_roll_front_share_rejects_unreachable_shares(car, share):
 
 def test_presets_differ_only_in_roll_distribution():
     base = presets.default_car()
-    names = [n for n in V.field_names() if n not in V.SUBSYSTEMS and n != "tire"]
+    names = [n for n in V.field_names() if n != "tire"]
     for other in (presets.understeer_car(), presets.oversteer_car()):
         diff = [
             n
