@@ -28,6 +28,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import sys
@@ -255,6 +256,7 @@ def sweep(
     config: simulate.SimConfig = SWEEP_CONFIG,
     *,
     gains: dict | None = None,
+    driver: drv.DriverParams | None = None,
     n_steps: int | None = None,
     track_name: str = "",
     vehicle_name: str = "",
@@ -272,6 +274,8 @@ def sweep(
         limits: base speed-profile limits (swept limits replace theirs).
         config: lap settings (default :data:`SWEEP_CONFIG`).
         gains: base driver gains (defaults of :func:`diffveh.driver.make_driver`).
+        driver: base driver (a profile, a file's), instead of ``gains``; ``skills`` replace
+            its mass multiplier.
         n_steps: static lap length in steps (default: at the grid's slowest limits).
         track_name, vehicle_name: recorded in the rows.
         progress: messages on stderr.
@@ -289,7 +293,11 @@ def sweep(
     grid = check_grid(grid, vehicle_params)
     skills = parse_skills(list(skills))
     sp.validate(limits, where="base limits")
-    driver = drv.validate(drv.make_driver(vehicle_params, **(gains or {})), where="base driver")
+    if driver is None:
+        driver = drv.make_driver(vehicle_params, **(gains or {}))
+    elif gains:
+        driver = dataclasses.replace(driver, **gains)
+    driver = drv.validate(driver, where="base driver")
     names, values, sk = grid_points(grid, skills)
     res, extra, timing = batched_laps(
         track, vehicle_params, driver, limits, names, values, sk, config, n_steps, progress, mesh
@@ -306,6 +314,7 @@ def sweep(
                 "track": track_name,
                 "length_m": round(float(track.length), 2),
                 "vehicle": vehicle_name,
+                "law": driver.law,
                 "driver_skill": float(sk[i]),
                 "roll_front_share": round(float(share[i]), 4),
             }

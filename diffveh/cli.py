@@ -109,20 +109,38 @@ def load_car(args):
     return car
 
 
+def load_driver(args, car):
+    """The driver of ``--driver`` (profile or TOML), ``--law`` and ``--driver-skill``."""
+    from diffveh import driver_io
+
+    if args.driver_skill is not None and not args.driver_skill > 0:
+        raise UserError(f"--driver-skill {args.driver_skill}: expected a positive multiplier")
+    return driver_io.get_driver(args.driver, car, law=args.law, skill=args.driver_skill)
+
+
+def driver_summary(args, drv) -> dict:
+    """The driver's identity for a result file."""
+    return {
+        "driver": str(args.driver),
+        "law": drv.law,
+        "driver_skill": float(drv.multipliers.mass),
+        "reaction_delay_s": float(drv.reaction_delay_s),
+        "steer_lag_s": float(drv.steer_lag_s),
+    }
+
+
 def cmd_lap(args) -> int:
     import time
     from pathlib import Path
 
     import jax
 
-    from diffveh import driver, report, simulate, vehicle
+    from diffveh import report, simulate, vehicle
     from diffveh import speed_profile as sp
     from diffveh.output import save_figure, write_new_json, write_new_text
 
     car = load_car(args)
-    if not args.driver_skill > 0:
-        raise UserError(f"--driver-skill {args.driver_skill}: expected a positive multiplier")
-    drv = driver.validate(driver.make_driver(car, skill=args.driver_skill))
+    drv = load_driver(args, car)
     limits = _speed_limits(args)
     if not (args.dt > 0 and args.dt <= 0.01):
         raise UserError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
@@ -152,7 +170,7 @@ def cmd_lap(args) -> int:
         "track": raw.name,
         "length_m": round(float(track.length), 2),
         "vehicle": str(args.vehicle),
-        "driver_skill": args.driver_skill,
+        **driver_summary(args, drv),
         "roll_front_share": round(float(vehicle_share(car)), 4),
         **report.lap_summary(res),
         "profile_lap_time_s": round(float(sp.profile_lap_time(track, v_ref)), 4),
@@ -168,7 +186,7 @@ def cmd_lap(args) -> int:
     if args.plot:
         from diffveh import plot_lap
 
-        title = f"{raw.name}, {args.vehicle}, skill {args.driver_skill:g}"
+        title = f"{raw.name}, {args.vehicle}, driver {args.driver} ({drv.law} law)"
         summary["plot_file"] = str(save_figure(plot_lap.lap_figure(res, track, title), args.plot))
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -194,7 +212,25 @@ def vehicle_share(car):
 
 def _add_car_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", default="default", help="preset name or TOML file")
-    p.add_argument("--driver-skill", type=float, default=1.0, help="internal-model multiplier")
+    from diffveh import driver as drv_mod
+
+    p.add_argument(
+        "--driver",
+        default="machine",
+        help=f"driver profile ({', '.join(drv_mod.PROFILES)}) or TOML file (default machine)",
+    )
+    p.add_argument(
+        "--law",
+        default=None,
+        choices=drv_mod.LAWS,
+        help=f"lateral law (default: the profile's, else {drv_mod.DEFAULT_LAW})",
+    )
+    p.add_argument(
+        "--driver-skill",
+        type=float,
+        default=None,
+        help="internal-model mass multiplier (default: the profile's, else 1.0)",
+    )
     p.add_argument("--roll-front-share", type=float, default=None, help="front roll share")
 
 

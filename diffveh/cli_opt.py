@@ -60,6 +60,22 @@ def _limits(args):
     return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
 
 
+def _add_driver_args(p, defaults: bool = True) -> None:
+    from diffveh import driver as drv
+
+    p.add_argument(
+        "--driver",
+        default="machine" if defaults else None,
+        help=f"driver profile ({', '.join(drv.PROFILES)}) or TOML file (default machine)",
+    )
+    p.add_argument(
+        "--law",
+        default=None,
+        choices=drv.LAWS,
+        help=f"lateral law (default: the driver's, else {drv.DEFAULT_LAW})",
+    )
+
+
 def register(subparsers) -> None:
     """Add the ``sweep`` and ``optimise`` sub-commands to an argparse subparsers object.
 
@@ -87,10 +103,12 @@ def register(subparsers) -> None:
         metavar="NAME=LO:HI:N",
         help="swept parameter: N values from LO to HI (or NAME=V1,V2,...); repeatable",
     )
+    _add_driver_args(p)
     p.add_argument(
         "--driver-skill",
-        default="1.0",
-        help="comma-separated internal-model multipliers, e.g. 1.0,1.25,1.5 (default 1.0)",
+        default=None,
+        help="comma-separated internal-model mass multipliers, e.g. 1.0,1.25,1.5 (default: "
+        "the driver's, 1.0 for machine)",
     )
     p.add_argument("--dt", type=float, default=2e-3, help="[s] time step (default 0.002)")
     p.add_argument("--method", default="euler", choices=["euler", "heun", "rk4"])
@@ -116,7 +134,13 @@ def register(subparsers) -> None:
         help=f"comma-separated names to optimise, of {', '.join(NAMES)} "
         "(default roll_front_share,xi,omega,kp,a_lat_max)",
     )
-    p.add_argument("--driver-skill", type=float, default=None, help="multiplier (default 1.0)")
+    _add_driver_args(p, defaults=False)
+    p.add_argument(
+        "--driver-skill",
+        type=float,
+        default=None,
+        help="internal-model mass multiplier (default: the driver's)",
+    )
     p.add_argument("--steps", type=int, default=30, help="maximum Adam steps (default 30)")
     p.add_argument("--lr", type=float, default=None, help="learning rate in logit units (0.1)")
     p.add_argument(
@@ -145,11 +169,11 @@ def register(subparsers) -> None:
 
 # ------------------------------------------------------------------------------ sweep
 def run_sweep(args) -> int:
-    from diffveh import batch, params_io, track_io
+    from diffveh import batch, driver_io, params_io, track_io
     from diffveh.output import save_figure
     from diffveh.simulate import SimConfig
 
-    if not args.param and "," not in str(args.driver_skill):
+    if not args.param and "," not in str(args.driver_skill or ""):
         raise ValueError(
             "--param: give at least one NAME=LO:HI:N (or several driver skills to sweep)"
         )
@@ -159,10 +183,15 @@ def run_sweep(args) -> int:
         if name in grid:
             raise ValueError(f"--param {name}: given twice")
         grid[name] = values
-    skills = batch.parse_skills(args.driver_skill)
     if args.plot and not args.plot.lower().endswith((".png", ".pdf", ".svg")):
         raise ValueError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
     car = params_io.get_vehicle(args.vehicle)
+    base_driver = driver_io.get_driver(args.driver, car, law=args.law)
+    skills = batch.parse_skills(
+        args.driver_skill
+        if args.driver_skill is not None
+        else [float(base_driver.multipliers.mass)]
+    )
     grid = batch.check_grid(grid, car)
     limits = _limits(args)
     config = SimConfig(dt=args.dt, method=args.method, record_every=50)
@@ -174,6 +203,7 @@ def run_sweep(args) -> int:
         skills,
         limits,
         config,
+        driver=base_driver,
         track_name=raw.name,
         vehicle_name=str(args.vehicle),
         progress=True,
@@ -244,7 +274,9 @@ def _resolve_optimise_args(args):
             "track": args.track,
             "vehicle": args.vehicle or "default",
             "names": names or DEFAULT_NAMES,
-            "skill": 1.0 if args.driver_skill is None else args.driver_skill,
+            "skill": args.driver_skill,
+            "driver": args.driver or "machine",
+            "law": args.law,
             "lr": 0.1 if args.lr is None else args.lr,
             "grad_mode": args.grad_mode or "forward",
             "limits": limits,
@@ -265,6 +297,8 @@ def _resolve_optimise_args(args):
     same("--vehicle", args.vehicle, data["vehicle"])
     same("--params", None if names is None else ",".join(names), ",".join(data["names"]))
     same("--driver-skill", args.driver_skill, data["driver_skill"])
+    same("--driver", args.driver, data.get("driver", "machine"))
+    same("--law", args.law, data.get("law", "heilmeier"))
     base = data.get("base", {})
     stored_limits = base.get("limits", {})
     for f, flag, _ in _LIMIT_FLAGS:
@@ -276,6 +310,8 @@ def _resolve_optimise_args(args):
         "vehicle": data["vehicle"],
         "names": tuple(data["names"]),
         "skill": float(data["driver_skill"]),
+        "driver": data.get("driver", "machine"),
+        "law": data.get("law", "heilmeier"),
         "lr": args.lr if args.lr is not None else float(settings.get("lr", 0.1)),
         "grad_mode": args.grad_mode or settings.get("grad_mode", "forward"),
         "limits": sp.validate(sp.SpeedProfileParams(**stored_limits), where=str(path)),
@@ -300,6 +336,8 @@ def run_optimise(args) -> int:
         lr=r["lr"],
         grad_mode=r["grad_mode"],
         track=track,
+        driver_profile=r["driver"],
+        law=r["law"],
     )
     res = opt.run(
         skill=r["skill"],

@@ -1,6 +1,11 @@
 """The thesis's experiments (SPEC sec. 8): understeer and oversteer setups driven by drivers of
 internal-model multipliers 1.0, 1.25 and 1.5 on the thesis course.
 
+The drivers are the profiles ``thesis-1.0``, ``thesis-1.25``, ``thesis-1.5``
+(:data:`diffveh.driver.PROFILES`): the thesis's own lateral law (eq. 3.10) with its believed
+mass times the multiplier, no delay. ``law`` replaces the law (e.g. ``"heilmeier"`` for the
+form used before, whose correction barely sees the multiplier).
+
 * Case 1: understeer setup, multipliers 1.0, 1.25, 1.5.
 * Case 2: oversteer setup, the same multipliers.
 * Case 3: understeer vs oversteer at multiplier 1.0.
@@ -32,14 +37,22 @@ CASES = {
 }
 
 
+#: The thesis's profile of each multiplier.
+PROFILE_OF = {1.0: "thesis-1.0", 1.25: "thesis-1.25", 1.5: "thesis-1.5"}
+
+
 def run_cases(
     track_name: str = "windsor_f463",
     limits: sp.SpeedProfileParams | None = None,
     config: simulate.SimConfig | None = None,
+    law: str | None = None,
+    **gains,
 ):
     """Simulate every (setup, multiplier) pair; returns ``(results, track)``.
 
     ``results`` maps ``(setup, multiplier)`` to a :class:`~diffveh.simulate.LapResult`.
+    ``law`` and ``gains`` replace the thesis profiles' (default: the thesis law and its
+    tuned gains, :data:`diffveh.driver.DEFAULT_GAINS`).
     """
     limits = sp.SpeedProfileParams() if limits is None else limits
     config = simulate.SimConfig(dt=2e-3, method="euler") if config is None else config
@@ -48,7 +61,7 @@ def run_cases(
     for setup in SETUPS:
         car = presets.get_preset(setup)
         for mult in MULTIPLIERS:
-            drv = driver.make_driver(car, skill=mult)
+            drv = driver.make_driver(car, profile=PROFILE_OF[mult], law=law, **gains)
             results[(setup, mult)] = simulate.simulate_lap(car, drv, track, limits, config)
     return results, track
 

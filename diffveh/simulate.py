@@ -217,17 +217,31 @@ def _frenet_rates(state: LapState, d_car: VehicleState, kappa):
     return s_dot, n_dot, d_car.psi - kappa * s_dot
 
 
-def controls(vehicle_params, driver, track, v_ref, state: LapState, config: SimConfig):
-    """The driver's commands at ``state``: (Controls, steer, pedal, preview)."""
+def controls(
+    vehicle_params,
+    driver,
+    model,
+    track,
+    v_ref,
+    state: LapState,
+    memory: drv.DriverState,
+    config: SimConfig,
+):
+    """The driver's commands at ``state``: (Controls, steer, pedal, preview, next memory).
+
+    The law's steering command passes through the driver's reaction delay and steering lag
+    (:func:`diffveh.driver.human_steer`); ``model`` is the driver's internal model of the car.
+    """
     pv = drv.preview(driver, track, v_ref, state.s, state.car.u)
-    steer = drv.lateral_control(
-        driver, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target
+    command = drv.lateral_control(
+        driver, model, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target
     )
+    steer, memory = drv.human_steer(driver, memory, command, config.dt)
     pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u)
     ctrl = vehicle.controls_from_pedals(
         vehicle_params, state.car, steer, pedal, smooth=config.smooth_gear
     )
-    return ctrl, steer, pedal, pv
+    return ctrl, steer, pedal, pv, memory
 
 
 def _step_with_aux(f, y, dt, method):
@@ -249,14 +263,17 @@ def _step_with_aux(f, y, dt, method):
     return y_next, first[0]
 
 
-def step(vehicle_params, driver, track, v_ref, state: LapState, config: SimConfig):
+def step(vehicle_params, driver, model, track, v_ref, state: LapState, memory, config: SimConfig):
     """One time step: driver, then the vehicle model, then the integrator.
 
     Returns:
-        (next_state, vehicle outputs at the start of the step, steer, pedal, preview).
+        (next_state, vehicle outputs at the start of the step, steer, pedal, preview,
+        next driver memory).
     """
-    # driver: preview the track and set steer and pedal, held over the step
-    ctrl, steer, pedal, pv = controls(vehicle_params, driver, track, v_ref, state, config)
+    # driver: preview the track, the law's command through delay and lag, held over the step
+    ctrl, steer, pedal, pv, memory = controls(
+        vehicle_params, driver, model, track, v_ref, state, memory, config
+    )
 
     # vehicle: loads, tyres, body forces and wheel spin; plus the track-relative pose
     def rhs(y: LapState):
@@ -267,7 +284,7 @@ def step(vehicle_params, driver, track, v_ref, state: LapState, config: SimConfi
 
     # integrate: one fixed step of the chosen scheme
     nxt, out = _step_with_aux(rhs, state, config.dt, config.method)
-    return nxt, out, steer, pedal, pv
+    return nxt, out, steer, pedal, pv, memory
 
 
 def _all_finite(tree):
@@ -282,10 +299,18 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
     # Start in the steady turn the driver aims for (its previewed curvature at s = 0).
     kappa0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0]).kappa_target
     state0 = initial_state(vehicle_params, track, v_ref[0], kappa0)
+    # the driver's internal model of this car (fixed over the lap)
+    model = drv.internal_model(vehicle_params, driver.multipliers)
+    # ... who has been steering its present command for as long as it remembers
+    pv0 = drv.preview(driver, track, v_ref, state0.s, state0.car.u)
+    command0 = drv.lateral_control(
+        driver, model, state0.n, state0.dpsi, state0.car.u, state0.car.r, pv0.kappa_target
+    )
     nan = jnp.full((), jnp.nan, dtype=state0.s.dtype)
 
     carry0 = {
         "state": state0,
+        "memory": drv.initial_driver_state(command0, dt),
         "t": jnp.zeros_like(state0.s),
         "done": jnp.zeros((), bool),
         "lap_time": jnp.full_like(state0.s, n_steps * dt),
@@ -330,9 +355,12 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
 
     def live_step(c):
         st = c["state"]
-        nxt, out, steer, pedal, pv = step(vehicle_params, driver, track, v_ref, st, config)
+        nxt, out, steer, pedal, pv, memory = step(
+            vehicle_params, driver, model, track, v_ref, st, c["memory"], config
+        )
         finite = _all_finite(nxt)
         nxt = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), nxt, st)
+        memory = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), memory, c["memory"])
         tp = interpolate(track, st.s)
         excess = jnp.maximum(st.n - tp.w_left, -st.n - tp.w_right)
         off_now = excess > 0
@@ -341,6 +369,7 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
         frac = (length - st.s) / jnp.where(crossed, nxt.s - st.s, 1.0)
         c2 = dict(c)
         c2["state"] = nxt
+        c2["memory"] = memory
         c2["t"] = c["t"] + dt
         c2["lap_time"] = jnp.where(crossed, c["t"] + frac * dt, c["lap_time"])
         c2["done"] = c["done"] | crossed | ~finite

@@ -69,6 +69,8 @@ class SetupOptimiser:
         car: the base vehicle.
         limits: base speed-profile limits (those not optimised stay at these).
         gains: base driver gains (defaults of :func:`diffveh.driver.make_driver` overridden).
+        driver_profile: the driver's profile name (:data:`diffveh.driver.PROFILES`).
+        law: the driver's lateral law (None: the profile's).
         problem: the :class:`~optimise.problem.LapProblem`.
         adam: the :class:`~optimise.adam.Adam` optimiser.
     """
@@ -82,6 +84,8 @@ class SetupOptimiser:
     problem: LapProblem
     adam: Adam
     grad_mode: str
+    driver_profile: str = "machine"
+    law: str | None = None
 
     @classmethod
     def create(
@@ -98,6 +102,8 @@ class SetupOptimiser:
         weights: costs.CostWeights = DEFAULT_WEIGHTS,
         track=None,
         car=None,
+        driver_profile: str = "machine",
+        law: str | None = None,
     ) -> SetupOptimiser:
         """Load the track and vehicle and build the problem (nothing is compiled yet)."""
         if grad_mode not in GRAD_MODES:
@@ -108,7 +114,9 @@ class SetupOptimiser:
             car = params_io.get_vehicle(vehicle)
         limits = sp.validate(limits or sp.SpeedProfileParams(), where="base limits")
         gains = dict(gains or {})
-        drv.validate(drv.make_driver(car, **gains), where="base driver")
+        drv.validate(
+            drv.make_driver(car, law=law, profile=driver_profile, **gains), where="base driver"
+        )
         problem = LapProblem.create(track, car, limits, names, config=config, weights=weights)
         adam = Adam(
             problem.loss,
@@ -127,14 +135,21 @@ class SetupOptimiser:
             problem=problem,
             adam=adam,
             grad_mode=grad_mode,
+            driver_profile=driver_profile,
+            law=law,
         )
 
     @property
     def space(self):
         return self.problem.space
 
-    def driver(self, skill: float) -> drv.DriverParams:
-        return drv.make_driver(self.car, skill=check_skill(skill), **self.gains)
+    def driver(self, skill: float | None) -> drv.DriverParams:
+        """The driver (profile, law and gains) with mass multiplier ``skill`` (None: the
+        profile's)."""
+        skill = None if skill is None else check_skill(skill)
+        return drv.make_driver(
+            self.car, skill=skill, law=self.law, profile=self.driver_profile, **self.gains
+        )
 
     def args(self, skill: float) -> tuple:
         return (self.car, self.driver(skill), self.limits)
@@ -189,6 +204,8 @@ class SetupOptimiser:
             "length_m": round(float(self.track.length), 2),
             "vehicle": self.vehicle_name,
             "driver_skill": skill,
+            "driver": self.driver_profile,
+            "law": self.driver(skill).law,
             "names": list(self.space.names),
             "bounds": {n: list(b) for n, b in self.space.bounds_dict().items()},
             "settings": settings,
@@ -212,7 +229,7 @@ class SetupOptimiser:
     # ------------------------------------------------------------------ run
     def run(
         self,
-        skill: float = 1.0,
+        skill: float | None = None,
         steps: int = 30,
         *,
         out_dir: str | Path | None = None,
@@ -230,7 +247,7 @@ class SetupOptimiser:
         """Optimise for one driver skill; returns the results dict (written if ``out_dir``).
 
         Args:
-            skill: internal-model mass multiplier of the driver.
+            skill: internal-model mass multiplier of the driver (None: the profile's).
             steps: maximum number of Adam steps (more steps for a resumed run).
             out_dir: new folder for results.json, checkpoint.json and plots (refused if it
                 already has results).
@@ -247,7 +264,7 @@ class SetupOptimiser:
             plots: write the convergence and before/after lap plots (needs ``out_dir``).
             progress: messages and a progress bar on stderr.
         """
-        skill = check_skill(skill)
+        skill = float(self.driver(skill).multipliers.mass)
         if steps < 0:
             raise ValueError(f"--steps {steps}: expected a non-negative number of steps")
         if out_dir is not None:

@@ -60,6 +60,8 @@ ROLL_SHARE_BOX = (0.25, 0.85)
 #: Realistic boxes of the speed-profile limits (inside :data:`diffveh.speed_profile.BOUNDS`).
 LIMIT_BOUNDS = {"a_lat_max": (4.0, 10.0), "a_brake_max": (3.0, 10.0), "a_drive_max": (1.0, 5.0)}
 DRIVER_NAMES = ("xi", "omega", "kp")
+#: Sweep/optimiser names of the internal-model multipliers: ``multiplier_mass``, ...
+MULTIPLIER_PREFIX = "multiplier_"
 LIMIT_NAMES = ("a_lat_max", "a_brake_max", "a_drive_max")
 
 #: Units of every name, for labels and messages.
@@ -104,6 +106,8 @@ def extra_bounds() -> dict[str, tuple[float, float]]:
     field name, e.g. ``mass``, ``h_cg``).
     """
     out = {k: v for k, v in drv.BOUNDS.items() if k not in DRIVER_NAMES}
+    for key in drv.MULTIPLIER_KEYS:
+        out[MULTIPLIER_PREFIX + key] = drv.MULTIPLIER_BOUNDS
     out["v_max"] = sp.BOUNDS["v_max"]
     for k, v in _vehicle_field_ranges().items():
         out.setdefault(k, v)
@@ -191,7 +195,9 @@ def current_values(
             out[n] = float(vehicle.roll_front_share(car))
         elif n == "weight_front_share":
             out[n] = float(vehicle.weight_front_share(car))
-        elif hasattr(driver, n) and n != "internal":
+        elif n.startswith(MULTIPLIER_PREFIX):
+            out[n] = float(getattr(driver.multipliers, n[len(MULTIPLIER_PREFIX) :]))
+        elif hasattr(driver, n) and n not in ("multipliers", "law"):
             out[n] = float(getattr(driver, n))
         elif hasattr(limits, n):
             out[n] = float(getattr(limits, n))
@@ -214,9 +220,8 @@ def apply(
 
     Vehicle fields are set first; the roll share then sets the anti-roll bars keeping the
     (possibly changed) total roll stiffness (:func:`diffveh.vehicle.with_roll_front_share`).
-    If a vehicle field changed or ``skill`` is given, the driver's internal model is rebuilt
-    from the new car (``skill`` = its mass multiplier; else the driver's present ratio of
-    believed to true mass is kept), so a driver keeps "knowing" the car it drives.
+    The driver's internal model is built from whatever car it drives (its multipliers are
+    relative), so a driver keeps "knowing" a changed car as well as the base one.
 
     Args:
         values: ``{name: value}``, names from :data:`NAMES` or :data:`EXTRA_NAMES`.
@@ -227,12 +232,16 @@ def apply(
         (car, driver, limits) with the values set.
     """
     veh_fields = _vehicle_fields()
-    car_updates, drv_updates, lim_updates = {}, {}, {}
+    car_updates, drv_updates, lim_updates, mult_updates = {}, {}, {}, {}
     for name, val in values.items():
         if name in ("roll_front_share", "weight_front_share"):
             continue
         if name in veh_fields:
             car_updates[name] = val
+        elif name.startswith(MULTIPLIER_PREFIX) and name[len(MULTIPLIER_PREFIX) :] in (
+            drv.MULTIPLIER_KEYS
+        ):
+            mult_updates[name[len(MULTIPLIER_PREFIX) :]] = val
         elif name in DRIVER_NAMES or name in drv.BOUNDS:
             drv_updates[name] = val
         elif name in LIMIT_NAMES or name in sp.BOUNDS:
@@ -244,10 +253,10 @@ def apply(
         new_car = vehicle.with_weight_front_share(new_car, values["weight_front_share"])
     if "roll_front_share" in values:
         new_car = vehicle.with_roll_front_share(new_car, values["roll_front_share"])
-    if car_updates or skill is not None or "weight_front_share" in values:
-        if skill is None:
-            skill = driver.internal.mass / car.mass
-        driver = dataclasses.replace(driver, internal=drv.internal_model(new_car, skill))
+    if skill is not None:
+        mult_updates.setdefault("mass", skill)
+    if mult_updates:
+        drv_updates["multipliers"] = dataclasses.replace(driver.multipliers, **mult_updates)
     if "max_steer" in car_updates:
         drv_updates.setdefault("max_steer", car_updates["max_steer"])
     if drv_updates:

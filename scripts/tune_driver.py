@@ -4,7 +4,14 @@ K_p around a base point, each judged by the lateral offset over a lap of the the
 Each sweep is one batched (``vmap``) lap computation. Prints a table and writes a figure of
 RMS and peak |offset| against each gain.
 
-    python scripts/tune_driver.py --out tuning.png [--track windsor_f463] [--vehicle understeer]
+    python scripts/tune_driver.py --law thesis --out tuning-thesis.png [--track windsor_f463]
+        [--vehicle understeer] [--profile expert] [--base xi=0.4,omega=3,kp=1]
+        [--values omega=1,2,3,4]
+
+``--law`` picks the lateral law (diffveh.driver.LAWS), ``--profile`` a named driver (its
+delay, lag and internal model; the swept gains replace the profile's), ``--values`` replaces
+the default sweep values of a gain. A lap that leaves the track or spins is marked with a
+red cross in the figure and ``off``/``spun`` in the table.
 
 It sets the XLA CPU flag of SPEC sec. 10 for speed (a script may; the library never does).
 """
@@ -43,21 +50,33 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--track", default="windsor_f463")
     ap.add_argument("--vehicle", default="understeer")
-    ap.add_argument("--skill", type=float, default=1.0)
+    ap.add_argument(
+        "--skill", type=float, default=None, help="mass multiplier (default: profile's)"
+    )
     ap.add_argument("--out", default="tuning.png")
     ap.add_argument("--base", default="", help="base gains, e.g. xi=1,omega=2,kp=2")
+    ap.add_argument("--law", default=drv.DEFAULT_LAW, choices=drv.LAWS)
+    ap.add_argument("--profile", default=None, choices=tuple(drv.PROFILES))
+    ap.add_argument("--values", action="append", default=[], help="NAME=v1,v2,... sweep values")
     args = ap.parse_args()
+    sweeps = dict(SWEEPS)
+    for item in args.values:
+        k, v = item.split("=")
+        sweeps[k] = [float(x) for x in v.split(",")]
 
     car = presets.get_preset(args.vehicle)
     trk, _ = track_io.load_track(args.track)
     limits = sp.SpeedProfileParams()
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
     n = simulate.n_steps_for(trk, cfg, limits)
-    base = dict(drv.DEFAULT_GAINS)
+    base = dict(drv.DEFAULT_GAINS[args.law])
     for item in filter(None, args.base.split(",")):
         k, v = item.split("=")
         base[k] = float(v)
-    print(f"base gains {base}; {args.vehicle} on {args.track}, skill {args.skill}")
+    print(
+        f"law {args.law}, profile {args.profile}, base gains {base}; {args.vehicle} on "
+        f"{args.track}, skill {args.skill}"
+    )
 
     run = jax.jit(
         jax.vmap(
@@ -65,21 +84,29 @@ def main():
         )
     )
     fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
-    for ax, (name, values) in zip(axes, SWEEPS.items(), strict=True):
+    for ax, (name, values) in zip(axes, sweeps.items(), strict=True):
         gains = {k: jnp.full(len(values), v) for k, v in base.items()}
         gains[name] = jnp.asarray(values)
-        drivers = jax.vmap(lambda g: drv.make_driver(car, skill=args.skill, **g))(gains)
+        drivers = jax.vmap(
+            lambda g: drv.make_driver(
+                car, skill=args.skill, law=args.law, profile=args.profile, **g
+            )
+        )(gains)
         t0 = time.time()
         res = run(drivers)
         jax.block_until_ready(res.lap_time)
         print(f"\nsweep {name} ({len(values)} laps batched, {time.time() - t0:.1f} s)")
-        print(f"{name:>6} {'rms|n| [m]':>10} {'max|n| [m]':>10} {'lap [s]':>8} {'done':>5}")
+        print(
+            f"{name:>6} {'rms|n| [m]':>10} {'max|n| [m]':>10} {'lap [s]':>8} {'done':>5}"
+            f" {'off':>5} {'spun':>5}"
+        )
         for i, v in enumerate(values):
             print(
                 f"{v:>6.2f} {float(res.rms_offset[i]):>10.3f} {float(res.max_abs_offset[i]):>10.3f}"
                 f" {float(res.lap_time[i]):>8.2f} {bool(res.completed[i])!s:>5}"
+                f" {bool(res.off_track[i])!s:>5} {bool(res.spun[i])!s:>5}"
             )
-        ok = np.asarray(res.completed)
+        ok = np.asarray(res.completed) & ~np.asarray(res.off_track) & ~np.asarray(res.spun)
         ax.plot(values, res.rms_offset, "o-", label="RMS |offset|")
         ax.plot(values, res.max_abs_offset, "s--", label="peak |offset|")
         ax.plot(np.asarray(values)[~ok], np.asarray(res.max_abs_offset)[~ok], "rx", ms=10)
@@ -90,7 +117,8 @@ def main():
         ax.grid(alpha=0.3)
         ax.set_title(f"sweep of {name} (others at base)")
     axes[0].legend()
-    fig.suptitle(f"Driver gain sweeps: {args.vehicle} car, {args.track}, skill {args.skill}")
+    who = f"profile {args.profile}" if args.profile else f"skill {args.skill}"
+    fig.suptitle(f"Driver gain sweeps, {args.law} law: {args.vehicle} car, {args.track}, {who}")
     print("\nwrote", save_figure(fig, args.out))
 
 

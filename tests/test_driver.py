@@ -1,5 +1,6 @@
 """Driver model: signs, preview, internal model and skill, smoothness."""
 
+import dataclasses
 import math
 
 import jax
@@ -25,24 +26,29 @@ def circle():
     return T.process(xy, np.full(300, 4.0), np.full(300, 4.0), correct_widths=False)
 
 
+def _steer(d, car, *args):
+    """The law's command of driver ``d`` on ``car`` (its internal model from ``car``)."""
+    return drv.lateral_control(d, drv.internal_model(car, d.multipliers), *args)
+
+
 def test_car_left_of_line_steers_right(car):
     d = drv.make_driver(car)
-    steer = drv.lateral_control(d, 1.0, 0.0, 20.0, 0.0, 0.0)
+    steer = _steer(d, car, 1.0, 0.0, 20.0, 0.0, 0.0)
     assert float(steer) < 0
-    steer = drv.lateral_control(d, -1.0, 0.0, 20.0, 0.0, 0.0)
+    steer = _steer(d, car, -1.0, 0.0, 20.0, 0.0, 0.0)
     assert float(steer) > 0
 
 
 def test_heading_left_of_path_steers_right(car):
     d = drv.make_driver(car)
-    assert float(drv.lateral_control(d, 0.0, 0.05, 20.0, 0.0, 0.0)) < 0
+    assert float(_steer(d, car, 0.0, 0.05, 20.0, 0.0, 0.0)) < 0
 
 
 def test_yaw_rate_feedback_counters_excess_rotation(car):
     d = drv.make_driver(car)
     k = 0.01
-    base = drv.lateral_control(d, 0.0, 0.0, 20.0, 20.0 * k, k)
-    spinning = drv.lateral_control(d, 0.0, 0.0, 20.0, 2 * 20.0 * k, k)
+    base = _steer(d, car, 0.0, 0.0, 20.0, 20.0 * k, k)
+    spinning = _steer(d, car, 0.0, 0.0, 20.0, 2 * 20.0 * k, k)
     assert float(spinning) < float(base)  # yawing too fast: less left steer (countersteer)
 
 
@@ -82,7 +88,7 @@ def test_feedforward_is_inverse_bicycle_model(car):
     assert k_us * bicycle.RAD_PER_MPS2_TO_DEG_PER_G == pytest.approx(1.65, abs=0.01)
     d = drv.make_driver(car, kp=0.0)
     u, kappa = 20.0, 0.01
-    steer = float(drv.lateral_control(d, 0.0, 0.0, u, u * kappa, kappa))
+    steer = float(_steer(d, car, 0.0, 0.0, u, u * kappa, kappa))
     # The driver divides by a speed bounded smoothly below by 1 m/s, smooth_max(u, 1, 0.5),
     # which is eps^2/(4 (u - 1)) ~ 3 mm/s above u; with the larger K_us its effect on the
     # steer (~1e-4) is no longer negligible, so the hand calculation uses that speed.
@@ -110,13 +116,15 @@ def test_internal_model_is_the_bicycle_model_and_takes_multipliers(car):
     assert float(im.understeer_gradient()) == pytest.approx(k_us, rel=1e-12)
     cf, cr = bicycle.axle_cornering_stiffness(car)
     assert float(im.c_front) == pytest.approx(float(cf)) and float(im.c_rear) == float(cr)
-    im = drv.internal_model(car, 1.0, {"c_front": 0.5})
+    im = drv.internal_model(car, {"c_front": 0.5})
     assert float(im.c_front) == pytest.approx(0.5 * float(cf))
-    no_roll = drv.internal_model(car, 1.0, {"roll_steer": 0.0})
+    no_roll = drv.internal_model(car, {"roll_steer": 0.0})
     assert float(no_roll.understeer_gradient()) == pytest.approx(k_us - roll, rel=1e-12)
+    scaled = drv.internal_model(car, {"understeer_gradient": 0.5})
+    assert float(scaled.understeer_gradient()) == pytest.approx(0.5 * k_us, rel=1e-12)
     with pytest.raises(ValueError, match="unknown key"):
-        drv.internal_model(car, 1.0, {"inertia": 2.0})
-    with pytest.raises(ValueError, match="unknown gain"):
+        drv.internal_model(car, {"inertia": 2.0})
+    with pytest.raises(ValueError, match="unknown setting"):
         drv.make_driver(car, gain=1.0)
 
 
@@ -132,9 +140,9 @@ def test_skill_multiplier_scales_internal_understeer_gradient(car):
 
 def test_steering_limit_is_smooth_and_bounded(car):
     d = drv.make_driver(car)
-    big = drv.lateral_control(d, -50.0, 0.0, 5.0, 0.0, 0.2)
+    big = _steer(d, car, -50.0, 0.0, 5.0, 0.0, 0.2)
     assert 0 < float(big) <= float(d.max_steer)
-    g = jax.grad(lambda x: drv.lateral_control(d, x, 0.0, 5.0, 0.0, 0.2))(-50.0)
+    g = jax.grad(lambda x: _steer(d, car, x, 0.0, 5.0, 0.0, 0.2))(-50.0)
     assert np.isfinite(float(g))
 
 
@@ -166,8 +174,8 @@ def test_lateral_control_gradients_match_finite_differences(car):
     d = drv.make_driver(car)
 
     def f(xi, omega, kp):
-        dd = drv.DriverParams(**{**vars(d), "xi": xi, "omega": omega, "kp": kp})
-        return drv.lateral_control(dd, 0.4, 0.02, 18.0, 0.15, 0.01)
+        dd = dataclasses.replace(d, xi=xi, omega=omega, kp=kp)
+        return _steer(dd, car, 0.4, 0.02, 18.0, 0.15, 0.01)
 
     jax.test_util.check_grads(f, (1.0, 1.5, 2.0), order=1, modes=("fwd", "rev"))
 
@@ -175,11 +183,9 @@ def test_lateral_control_gradients_match_finite_differences(car):
 def test_driver_jits_and_vmaps_over_skill(car):
     skills = jnp.array([1.0, 1.25, 1.5])
     drivers = jax.vmap(lambda s: drv.make_driver(car, skill=s))(skills)
-    steer = jax.jit(jax.vmap(lambda dd: drv.lateral_control(dd, 0.0, 0.0, 20.0, 0.2, 0.01)))(
-        drivers
-    )
+    steer = jax.jit(jax.vmap(lambda dd: _steer(dd, car, 0.0, 0.0, 20.0, 0.2, 0.01)))(drivers)
     one = [
-        float(drv.lateral_control(drv.make_driver(car, skill=s), 0.0, 0.0, 20.0, 0.2, 0.01))
+        float(_steer(drv.make_driver(car, skill=s), car, 0.0, 0.0, 20.0, 0.2, 0.01))
         for s in [1.0, 1.25, 1.5]
     ]
     np.testing.assert_allclose(steer, one, rtol=1e-12)
@@ -190,3 +196,178 @@ def test_validate_rejects_out_of_range_gains(car):
     d = drv.make_driver(car, xi=10.0)
     with pytest.raises(ValueError, match="xi"):
         drv.validate(d)
+
+
+# --- the three laws, hand-computed -------------------------------------------------------
+
+
+def _hand(car, d):
+    """(L, K_us, u_s) the laws see: believed wheelbase and understeer gradient, and the
+    smoothly bounded speed ``smooth_max(u, 1, 0.5)`` at u = 20 m/s."""
+    im = drv.internal_model(car, d.multipliers)
+    u = 20.0
+    u_s = 0.5 * (u + 1.0 + math.sqrt((u - 1.0) ** 2 + 0.5**2))
+    return float(im.a + im.b), float(im.understeer_gradient()), u_s
+
+
+@pytest.mark.parametrize("law", drv.LAWS)
+def test_every_law_steers_back_to_the_line_in_iso_signs(car, law):
+    d = drv.make_driver(car, law=law)
+    # left of the line (d > 0) or heading left of it (dpsi > 0): steer right (negative)
+    assert float(_steer(d, car, 0.5, 0.0, 20.0, 0.0, 0.0)) < 0
+    assert float(_steer(d, car, -0.5, 0.0, 20.0, 0.0, 0.0)) > 0
+    assert float(_steer(d, car, 0.0, 0.05, 20.0, 0.0, 0.0)) < 0
+    # on the line, on heading, in a left curve: steer left
+    assert float(_steer(d, car, 0.0, 0.0, 20.0, 0.2, 0.01)) > 0
+
+
+def test_thesis_law_is_eq_3_10(car):
+    """delta = L kappa_t + (k_us/g)(2 xi omega u tan(dpsi_th) + omega^2 d_th) + K_p (kappa_t -
+    r/u) with the thesis's d_th = -d, dpsi_th = -dpsi (measured from the car to the line)."""
+    d = drv.make_driver(car, law="thesis", xi=0.4, omega=1.8, kp=0.5)
+    length, k_us, u_s = _hand(car, d)
+    n, dpsi, r, kappa = 0.6, -0.03, 0.22, 0.012
+    hand = (
+        length * kappa
+        + k_us * (2 * 0.4 * 1.8 * u_s * math.tan(-dpsi) + 1.8**2 * (-n))
+        + 0.5 * (kappa - r / u_s)
+    )
+    limit = float(d.max_steer)
+    got = float(_steer(d, car, n, dpsi, 20.0, r, kappa))
+    assert got == pytest.approx(limit * math.tanh(hand / limit), rel=1e-12)
+    # magnitude: 0.6 m left of the line costs K_us omega^2 * 0.6 ~ 9.5 mrad/m * 0.6 of steer
+    assert k_us * 1.8**2 == pytest.approx(0.0095, rel=0.05)
+
+
+def test_thesis_law_correction_scales_with_the_believed_mass(car):
+    """The thesis's skill mechanism: the path correction passes through the internal K_us
+    alone, so 1.5 times the believed mass is exactly 1.5 times the correction (Heilmeier's
+    form changes it by < 5 %)."""
+    args = (0.5, 0.02, 20.0, 0.0, 0.0)  # off the line on a straight, no yaw
+
+    def correction(law, skill):
+        return float(_steer(drv.make_driver(car, skill=skill, law=law, kp=0.0), car, *args))
+
+    limit = float(car.steering.max_steer)
+    ratio = math.atanh(correction("thesis", 1.5) / limit) / math.atanh(
+        correction("thesis", 1.0) / limit
+    )
+    assert ratio == pytest.approx(1.5, rel=1e-12)
+    heil = correction("heilmeier", 1.5) / correction("heilmeier", 1.0)
+    assert 1.0 < heil < 1.5
+
+
+def test_heilmeier_law_by_hand(car):
+    d = drv.make_driver(car, law="heilmeier", xi=0.8, omega=4.0, kp=4.0)
+    length, k_us, u_s = _hand(car, d)
+    n, dpsi, r, kappa = 0.3, 0.01, 0.21, 0.01
+    kappa_ref = kappa - (2 * 0.8 * 4.0 * u_s * math.sin(dpsi) + 16.0 * n) / u_s**2
+    hand = (length + k_us * u_s**2) * kappa_ref + 4.0 * (kappa_ref - r / u_s)
+    limit = float(d.max_steer)
+    got = float(_steer(d, car, n, dpsi, 20.0, r, kappa))
+    assert got == pytest.approx(limit * math.tanh(hand / limit), rel=1e-12)
+
+
+def test_eom_law_is_the_windsor_driver(car):
+    """steer = L kappa + 1.1 heading error + 0.1 offset error (EoM_F463.jl), lag 10 1/s."""
+    d = drv.make_driver(car, law="eom")
+    assert float(d.steer_lag_s) == pytest.approx(0.1)
+    length = float(car.a + car.b)
+    n, dpsi, kappa = 0.4, 0.02, 0.01
+    hand = length * kappa - 1.1 * dpsi - 0.1 * n
+    limit = float(d.max_steer)
+    got = float(_steer(d, car, n, dpsi, 20.0, 0.3, kappa))
+    assert got == pytest.approx(limit * math.tanh(hand / limit), rel=1e-12)
+
+
+def test_unknown_law_and_profile_are_rejected(car):
+    with pytest.raises(ValueError, match="law 'pid'"):
+        drv.make_driver(car, law="pid")
+    with pytest.raises(ValueError, match="profile 'pro'"):
+        drv.make_driver(car, profile="pro")
+
+
+# --- the human: delay and lag ---------------------------------------------------------------
+
+
+def _run_human(d, commands, dt):
+    state = drv.initial_driver_state(commands[0], dt)
+    out = []
+    for c in commands:
+        steer, state = drv.human_steer(d, state, jnp.asarray(c), dt)
+        out.append(float(steer))
+    return np.array(out)
+
+
+def test_zero_delay_and_lag_pass_the_command_exactly(car):
+    d = drv.make_driver(car, profile="machine")
+    cmds = np.sin(np.arange(50) * 0.37) * 0.1
+    np.testing.assert_array_equal(_run_human(d, cmds, 2e-3), cmds)
+
+
+def test_reaction_delay_reads_the_past_with_linear_interpolation(car):
+    dt = 2e-3
+    cmds = 0.001 * np.arange(100.0) ** 1.5  # any non-linear ramp
+    d = drv.make_driver(car, reaction_delay_s=3 * dt)
+    out = _run_human(d, cmds, dt)
+    np.testing.assert_allclose(out[3:], cmds[:-3], rtol=1e-12)
+    d = drv.make_driver(car, reaction_delay_s=2.5 * dt)
+    out = _run_human(d, cmds, dt)
+    np.testing.assert_allclose(out[3:], 0.5 * (cmds[1:-2] + cmds[:-3]), rtol=1e-12)
+    # before the history is filled the driver repeats its initial command
+    assert out[0] == cmds[0]
+    # the buffer holds the longest documented delay
+    assert drv.history_length(dt) * dt > drv.MAX_REACTION_DELAY_S
+
+
+def test_steering_lag_is_a_first_order_response(car):
+    """Step of the command: delta_k = 1 - exp(-k dt / T) (the exact discretisation)."""
+    dt, lag = 2e-3, 0.15
+    d = drv.make_driver(car, steer_lag_s=lag)
+    cmds = np.r_[0.0, np.ones(200)]
+    out = _run_human(d, cmds, dt)
+    k = np.arange(1, 201)
+    np.testing.assert_allclose(out[1:], 1.0 - np.exp(-k * dt / lag), rtol=1e-12)
+    # 63 % after one time constant
+    assert out[round(lag / dt)] == pytest.approx(1 - math.exp(-1), rel=1e-9)
+
+
+def test_human_steer_is_differentiable_in_delay_and_lag(car):
+    dt = 2e-3
+    cmds = jnp.asarray(np.sin(np.arange(120) * 0.05))
+
+    def last(delay, lag):
+        d = drv.make_driver(car, reaction_delay_s=delay, steer_lag_s=lag)
+        state = drv.initial_driver_state(cmds[0], dt)
+
+        def body(st, c):
+            steer, st = drv.human_steer(d, st, c, dt)
+            return st, steer
+
+        _, out = jax.lax.scan(body, state, cmds)
+        return jnp.sum(out)
+
+    jax.test_util.check_grads(last, (0.1233, 0.08), order=1, modes=("fwd", "rev"), eps=1e-6)
+
+
+def test_profiles_have_their_documented_limitations(car):
+    machine = drv.make_driver(car, profile="machine")
+    assert float(machine.reaction_delay_s) == 0.0 and float(machine.steer_lag_s) == 0.0
+    delays = [float(drv.make_driver(car, profile=p).reaction_delay_s) for p in drv.HUMAN_PROFILES]
+    assert delays == sorted(delays) and delays[-1] <= drv.MAX_REACTION_DELAY_S
+    for m in (1.0, 1.25, 1.5):
+        t = drv.make_driver(car, profile=f"thesis-{m:g}" if m != 1.0 else "thesis-1.0")
+        assert t.law == "thesis" and float(t.multipliers.mass) == m
+    # --law and explicit settings win over the profile
+    d = drv.make_driver(car, profile="thesis-1.25", law="heilmeier", reaction_delay_s=0.2)
+    assert d.law == "heilmeier" and float(d.reaction_delay_s) == 0.2
+    assert float(d.multipliers.mass) == 1.25
+    for p in drv.PROFILES:
+        drv.validate(drv.make_driver(car, profile=p))
+
+
+def test_validate_rejects_out_of_range_delay_and_multipliers(car):
+    with pytest.raises(ValueError, match="reaction_delay_s"):
+        drv.validate(drv.make_driver(car, reaction_delay_s=0.5))
+    with pytest.raises(ValueError, match="multiplier mass"):
+        drv.validate(drv.make_driver(car, skill=0.1))

@@ -225,7 +225,9 @@ def test_every_lever_is_a_bounded_differentiable_parameter_of_the_optimiser(car)
     def k_us(x):
         new_car, new_drv, _ = space.apply(dict(zip(s.names, x, strict=True)), car, d, limits)
         # the driver's internal model follows the car it drives
-        return bicycle.understeer_gradient(new_car), new_drv.internal.understeer_gradient()
+        return bicycle.understeer_gradient(new_car), drv.internal_model(
+            new_car, new_drv.multipliers
+        ).understeer_gradient()
 
     x0 = jnp.array([values[n] for n in s.names])
     k_true, k_int = k_us(x0)

@@ -204,25 +204,38 @@ def test_four_jacking_iterations_give_the_same_lap(car, stadium):
 def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
     """Every preset but oversteer-linear (whose critical speed, ~45 m/s, lies within the
     default profile's 50 m/s) completes every circuit on track, never faster than the
-    profile. (oversteer-linear, measured with scripts/preset_laps.py: completes ten of the
-    eleven with about twice the offsets, and spins on Spa, where the profile reaches 50 m/s.)"""
+    profile, with the machine driver; the expert (0.1 s delay, 0.05 s lag) completes every
+    circuit on the understeer preset too. (oversteer-linear, measured with
+    scripts/preset_laps.py: completes ten of the eleven with about twice the offsets, and
+    spins on Spa, where the profile reaches 50 m/s.)"""
     trk, _ = track_io.load_track(name)
     limits = sp.SpeedProfileParams()
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
     t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
-    for preset in ("default", "understeer", "oversteer"):
+    for preset, profile in (
+        ("default", "machine"),
+        ("understeer", "machine"),
+        ("understeer", "expert"),
+        ("oversteer", "machine"),
+    ):
         car = presets.get_preset(preset)
-        res = simulate.simulate_lap(car, drv.make_driver(car), trk, limits, cfg)
-        assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun), preset
-        assert float(res.lap_time) >= t_profile, preset
+        res = simulate.simulate_lap(car, drv.make_driver(car, profile=profile), trk, limits, cfg)
+        who = (preset, profile)
+        assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun), who
+        assert float(res.lap_time) >= t_profile, who
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("setup", ["understeer", "oversteer"])
 def test_thesis_presets_and_multipliers_stay_on_track(setup):
+    """The thesis's cases: its law (eq. 3.10) and multipliers, with the law's tuned gains;
+    and with Heilmeier's form at the same multipliers."""
     trk, _ = track_io.load_track("windsor_f463")
     car = presets.get_preset(setup)
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
-    for skill in (1.0, 1.25, 1.5):
-        res = simulate.simulate_lap(car, drv.make_driver(car, skill=skill), trk, config=cfg)
-        assert bool(res.completed) and not bool(res.off_track), (setup, skill)
+    for profile in ("thesis-1.0", "thesis-1.25", "thesis-1.5"):
+        for law in ("thesis", "heilmeier"):
+            d = drv.make_driver(car, profile=profile, law=law)
+            res = simulate.simulate_lap(car, d, trk, config=cfg)
+            ok = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+            assert ok, (setup, profile, law)

@@ -1,0 +1,95 @@
+"""The answer to the thesis's question, beyond it: the optimal setup per driver profile, checked
+by brute force, and one robust setup for the whole population (optimise/population.py).
+
+    python scripts/profile_setup_study.py --out runs/profile-study [--track windsor_f463]
+        [--steps 20] [--robust-steps 20] [--grid 9]
+
+Writes into the new folder ``--out``: ``study.json`` (every step, the optima, the brute-force
+grid, the robust setup and the cross costs), ``tables.md`` (printed too), ``convergence.png``
+and ``bruteforce.png``. Sets the XLA CPU flag of SPEC sec. 10 (before JAX starts) unless
+XLA_FLAGS is already set, and float64.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault(
+    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
+)
+
+import argparse
+import sys
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from diffveh.output import save_figure, write_new_json, write_new_text  # noqa: E402
+from optimise.population import run_study, summary_tables  # noqa: E402
+
+
+def figures(result):
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for p, hist in result["history"].items():
+        ax.plot([h["step"] for h in hist], [h["cost"] for h in hist], "o-", ms=3, label=p)
+    rh = result["robust"]["history"]
+    ax.plot([h["step"] for h in rh], [h["mean_cost"] for h in rh], "k--", label="robust (mean)")
+    ax.set_xlabel("Adam step")
+    ax.set_ylabel("cost [s]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(f"{result['track']}: optimisation per profile")
+    conv = fig
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for p, bf in result["brute_force"].items():
+        costs = [lap["cost"] if lap["valid"] else float("nan") for lap in bf["laps"]]
+        (line,) = ax.plot(bf["shares"], costs, "o-", label=p)
+        ax.axvline(bf["optimiser_share"], color=line.get_color(), ls=":")
+    ax.set_xlabel("front roll-stiffness share [-]")
+    ax.set_ylabel("cost [s] (other parameters at the optimum)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("brute force over the roll share (dotted: the optimiser's)")
+    return conv, fig
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--track", default="windsor_f463")
+    ap.add_argument("--vehicle", default="understeer")
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--robust-steps", type=int, default=20)
+    ap.add_argument("--grid", type=int, default=9)
+    args = ap.parse_args()
+    out = Path(args.out)
+    if out.exists() and any(out.iterdir()):
+        sys.exit(f"--out {out}: exists and is not empty (choose a new folder)")
+    result = run_study(
+        args.track,
+        args.vehicle,
+        steps=args.steps,
+        robust_steps=args.robust_steps,
+        grid=args.grid,
+    )
+    md = summary_tables(result)
+    print(md)
+    write_new_text(out / "tables.md", md)
+    write_new_json(out / "study.json", result)
+    conv, bf = figures(result)
+    save_figure(conv, out / "convergence.png")
+    save_figure(bf, out / "bruteforce.png")
+    print(f"study took {result['wall_s']} s; wrote {out}/", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
