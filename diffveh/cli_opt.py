@@ -264,6 +264,13 @@ def _resolve_optimise_args(args):
         raise ValueError(f"--tol {args.tol}: expected a non-negative number")
     if args.patience < 1:
         raise ValueError(f"--patience {args.patience}: expected a positive integer")
+    from diffveh import driver as drv
+
+    if args.driver is not None and args.driver not in drv.PROFILES:
+        raise ValueError(
+            f"--driver {args.driver}: optimise takes a profile ({', '.join(drv.PROFILES)}); "
+            "a driver file's settings can be given to lap and sweep"
+        )
     rio.check_new_out(args.out)
     given_limits = {f: getattr(args, f) for f, _, _ in _LIMIT_FLAGS if getattr(args, f) is not None}
     if args.resume is None:

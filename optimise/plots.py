@@ -67,3 +67,30 @@ def convergence_figure(results: dict):
     )
     fig.suptitle(title)
     return fig
+
+
+def study_figures(result: dict):
+    """(convergence, brute force) figures of a setup-versus-driver study
+    (:func:`optimise.population.run_study`)."""
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for p, hist in result["history"].items():
+        ax.plot([h["step"] for h in hist], [h["cost"] for h in hist], "o-", ms=3, label=p)
+    rh = result["robust"]["history"]
+    ax.plot([h["step"] for h in rh], [h["mean_cost"] for h in rh], "k--", label="robust (mean)")
+    ax.set_xlabel("Adam step")
+    ax.set_ylabel("cost [s]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(f"{result['track']}: optimisation per profile")
+    conv = fig
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for p, bf in result["brute_force"].items():
+        costs = [lap["cost"] if lap["valid"] else float("nan") for lap in bf["laps"]]
+        (line,) = ax.plot(bf["shares"], costs, "o-", label=p)
+        ax.axvline(bf["optimiser_share"], color=line.get_color(), ls=":")
+    ax.set_xlabel("front roll-stiffness share [-]")
+    ax.set_ylabel("cost [s] (other parameters at the optimum)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("brute force over the roll share (dotted: the optimiser's)")
+    return conv, fig

@@ -12,8 +12,9 @@ Usage::
     python scripts/build_notebooks.py --execute        # write and execute in place
     python scripts/build_notebooks.py --execute 04 05  # only notebooks starting with 04, 05
 
-Execution uses the small settings (``DIFFVEH_NB_SMALL=1``, the default of every notebook) and
-the ``python3`` kernel of the running interpreter; it prints each notebook's wall time and size.
+Execution uses the small settings (``DIFFVEH_NB_SMALL=1``, the default of every notebook;
+``--full`` for the full ones, which notebook 05 is committed with) and the ``python3`` kernel of
+the running interpreter; it prints each notebook's wall time and size.
 """
 
 from __future__ import annotations
@@ -178,7 +179,10 @@ rows = [
         "value": round(float(bicycle.understeer_gradient_deg_per_g(car)), 3),
     },
     {"quantity": "driver xi, omega [rad/s], K_p", "value": f"{drv.xi}, {drv.omega}, {drv.kp}"},
-    {"quantity": "driver's believed mass [kg]", "value": round(float(drv.internal.mass), 1)},
+    {
+        "quantity": "driver's believed mass [kg]",
+        "value": round(float(driver.internal_model(car, drv.multipliers).mass), 1),
+    },
 ]
 display(Markdown(markdown_table(rows)))
 """),
@@ -586,14 +590,17 @@ accurate, and compares six signals over the lap (SPEC sec. 8):
 | 4 | understeer vs oversteer | 1.5 |
 
 The setups differ only in the front share of the total roll stiffness (0.75 and 0.28). The
-driver's skill is the accuracy of its internal steady-state yaw-plane model: its feedforward
-steer is `delta_ff = L kappa_ref + K_us,int u^2 kappa_ref` with
-`K_us,int = (m_int / L)(b / C_f - a / C_r) + roll steer` (thesis eqs. 3.3 and 3.5), and the
-multiplier scales the believed mass, `m_int = multiplier * m` (roll steer included, its
-understeer grows with the mass), so a driver with multiplier 1.5 expects 50 % more understeer
-steer than the linear model predicts. The curvature feedback
-`K_p (kappa_ref - r / u)` and the offset correction `-(2 xi omega u sin(dpsi) + omega^2 d) / u^2`
-(thesis eqs. 3.6-3.10) make up the difference.
+drivers are the profiles `thesis-1.0`, `thesis-1.25`, `thesis-1.5`: the thesis's own lateral
+law (eq. 3.10, in ISO signs),
+`delta = L kappa_t - K_us,int (2 xi omega u tan(dpsi) + omega^2 d) + K_p (kappa_t - r / u)`,
+with `K_us,int = (m_int / L)(b / C_f - a / C_r) + roll steer` (thesis eq. 3.3) and the
+believed mass `m_int = multiplier * m`. The path correction passes through the internal
+understeer gradient alone, so a driver with multiplier 1.5 corrects an offset 1.5 times
+harder: this is how skill acts in the thesis. The gains are the law's, tuned the thesis's way
+(`scripts/tune_driver.py`, docs/driver.md: xi 1.5, omega 5 rad/s, K_p 0); within the thesis's
+own gain range (xi 0.3-0.5, omega 1.6-2.0) the car leaves the 7 m wide course, see
+docs/driver.md for why. The last section repeats the cases with Heilmeier's form of the law
+(the form used before), whose correction barely sees the multiplier.
 
 The signals are those of the thesis's figures 5.1-5.22: lateral offset, steer angle, lateral
 velocity, lateral acceleration, yaw rate and tyre utilisation. `diffveh.experiments` runs the
@@ -647,7 +654,7 @@ rows = []
 for setup in experiments.SETUPS:
     car = presets.get_preset(setup)
     for m in experiments.MULTIPLIERS:
-        im = driver.internal_model(car, skill=m)
+        im = driver.internal_model(car, m)
         rows.append(
             {
                 "setup": setup,
@@ -741,6 +748,37 @@ for case, members in experiments.CASES.items():
                 "max |d steer| [deg]": round(float(np.max(np.abs(d_steer))), 3),
                 "RMS d steer [deg]": round(float(np.sqrt(np.mean(d_steer**2))), 3),
                 "d lap time [s]": round(float(b.lap_time - a.lap_time), 4),
+            }
+        )
+display(Markdown(markdown_table(rows)))
+"""),
+    md(r"""
+## The same cases with Heilmeier's form of the law
+
+Heilmeier et al.'s law passes the correction through `L + K_us u^2 + K_p` rather than
+`K_us` alone (docs/driver.md); with its gains (xi 0.8, omega 4, K_p 4), the believed mass
+barely matters. The spread of each figure over the three multipliers, per setup and law:
+"""),
+    code("""
+heil, _ = experiments.run_cases(track_name="windsor_f463", config=config, law="heilmeier")
+rows = []
+for law, res_law in (("thesis", results), ("heilmeier", heil)):
+    for setup in experiments.SETUPS:
+        laps = [res_law[(setup, m)] for m in experiments.MULTIPLIERS]
+        lt = [float(r.lap_time) for r in laps]
+        rms = [float(r.rms_offset) for r in laps]
+        peak = [float(r.max_abs_offset) for r in laps]
+        rows.append(
+            {
+                "law": law,
+                "setup": setup,
+                "lap time 1.0 / 1.5 [s]": f"{lt[0]:.3f} / {lt[2]:.3f}",
+                "RMS offset 1.0 / 1.25 / 1.5 [m]": " / ".join(f"{v:.3f}" for v in rms),
+                "peak offset 1.0 / 1.5 [m]": f"{peak[0]:.3f} / {peak[2]:.3f}",
+                "RMS change 1.0 -> 1.5 [%]": round(100 * (rms[2] / rms[0] - 1), 1),
+                "all on track": all(
+                    bool(r.completed) and not bool(r.off_track) and not bool(r.spun) for r in laps
+                ),
             }
         )
 display(Markdown(markdown_table(rows)))
@@ -996,34 +1034,35 @@ SUMMARY04
 
 NB05 = [
     md(r"""
-# The best roll-stiffness distribution for each driver skill
+# The best setup for each driver, and one for all of them
 
-The thesis's question, taken further (SPEC sec. 1): production cars are tuned to be easy for
-people to drive; if a machine drives, which setup is best, and does the answer change with how
-well the driver knows the car? Here the setup is the front share of the total roll stiffness
-(`vehicle.with_roll_front_share`: the anti-roll bars change, the total stays fixed; high share
-= understeer, low = oversteer) and the driver's skill is the multiplier on the mass of its
-internal model (1.0 = perfect knowledge; `K_us,int` scales with it).
+The thesis's question (SPEC sec. 1), answered beyond the thesis: which setup suits which
+driver, found by gradient descent through whole laps. The drivers are the human profiles of
+`diffveh.driver.PROFILES` (docs/driver.md gives their sources): a reaction delay, a
+neuromuscular steering lag, an internal model that may misjudge the car's mass, and gains
+adapted to the delay (a human with a delay keeps its loop gain below what the delay allows,
+as the crossover model says).
 
-The objective is the optimiser's default (`diffveh.costs.objective`):
-`J = T + 10 s/m * RMS(n) + 1000 1/m^2 * P`, lap time plus the RMS lateral offset plus the
-smooth track-limit penalty.
+The setup is the car's six balance levers (docs/physics.md sec. 3b): the front share of the
+roll stiffness, the front share of the weight, roll steer front and rear, and lateral-force
+compliance steer front and rear. Each driver also tunes its own gains (xi, omega, K_p); its
+delay, lag and belief are what it *is*, not what it chooses.
 
-Two ways to find the best share for each skill:
+`optimise.population.run_study` does, on the thesis course and from the `understeer` preset
+(every profile completes a lap on it; the novice spins the `default` and `oversteer` presets):
 
-1. **A batched sweep** (`diffveh.batch.sweep`): the whole grid (share x speed-profile limit x
-   skill) runs as one `jax.vmap` of the pure lap function, one compilation. The best grid point
-   is refined by a parabola through it and its two neighbours. The laps use the settings of
-   the gradient runs (`optimise.problem.GRAD_CONFIG`: explicit Euler at 2 ms, smooth gear
-   choice), so that both methods optimise the same function.
-2. **Gradient descent** (`optimise.problem.LapProblem` and `optimise.adam.Adam`): optax Adam on
-   an unconstrained `z` with `share = lo + (hi - lo) sigmoid(z)`, so the share never leaves its
-   box (the shares reachable with non-negative anti-roll bars, here 0.277 .. 0.785); the gradient
-   `dJ/dshare` is reverse-mode through the whole lap, chained through the sigmoid.
+1. **one optimisation per profile**, all profiles in one batched computation (`jax.vmap`;
+   optax Adam is element-wise, so the rows stay independent), forward-mode gradients through
+   the whole lap, the objective `J = T + 10 s/m RMS(n) + 1000 1/m^2 P` of `diffveh optimise`;
+2. **a brute-force check** over the roll share, every other parameter at each profile's
+   optimum, one batch;
+3. **one robust setup**: the levers minimising the *mean* cost over the profiles, each driving
+   with its own optimal gains (one batched lap of the whole population per step);
+4. **cross costs**: every driver on every driver's optimal setup.
 
-How close to the tyre's limit the driver drives matters: the sweep runs at the default lateral
-limit of the speed profile, `a_lat_max = 7 m/s^2`, and at an aggressive 9 m/s^2 (the presets
-hold 8.6-9.3 m/s^2 on the 100 m circle, notebook 02).
+The small settings (`DIFFVEH_NB_SMALL=1`, what CI runs) use two profiles and two steps; the
+committed outputs are the full settings (`DIFFVEH_NB_SMALL=0`: four profiles, 15 + 12 steps,
+a 9-point grid), the same as `python scripts/profile_setup_study.py --out DIR`.
 """),
     code(SETUP),
     code(JAX_X64),
@@ -1031,176 +1070,79 @@ hold 8.6-9.3 m/s^2 on the 100 m circle, notebook 02).
         """
 import time
 
-import matplotlib.pyplot as plt
-import numpy as np
 from IPython.display import Markdown, display
 
-from diffveh import batch, costs, presets, track_io
 from diffveh import driver as drv
-from diffveh import speed_profile as sp
+from diffveh import presets
 from diffveh.experiments import markdown_table
-from optimise.adam import Adam
-from optimise.problem import GRAD_CONFIG, LapProblem
+from optimise import population
+from optimise.plots import study_figures
 """
         + SHOW_HELPER
     ),
     md(r"""
-## The batched sweep
+## The drivers
 """),
     code("""
-TRACK = "Norisring" if SMALL else "windsor_f463"
-trk, _ = track_io.load_track(TRACK)
-car = presets.get_preset("default")
-SHARES = np.round(np.linspace(0.28, 0.78, 6 if SMALL else 11), 4)  # within 0.277 .. 0.785
-A_LAT = [7.0, 9.0]
-SKILLS = [1.0, 1.25, 1.5] if SMALL else [0.8, 1.0, 1.25, 1.5, 2.0]
-t0 = time.perf_counter()
-rows, res = batch.sweep(
-    trk,
-    car,
-    {"roll_front_share": SHARES, "a_lat_max": A_LAT},
-    skills=SKILLS,
-    config=GRAD_CONFIG,  # the settings of the gradient runs below: Euler 2 ms, smooth gears
-    track_name=TRACK,
-    vehicle_name="default",
-    return_result=True,
-)
-wall = time.perf_counter() - t0
-print(f"{len(rows)} laps of {TRACK} ({float(trk.length):.0f} m) in {wall:.0f} s")
-print(f"compile {rows[0]['compile_s']:.0f} s, run {rows[0]['run_s']:.0f} s")
-shape = (len(SHARES), len(A_LAT), len(SKILLS))  # batch order: share, a_lat_max, skill
-J = np.asarray(costs.objective(res, costs.CostWeights())).reshape(shape)
-T = np.asarray(res.lap_time).reshape(shape)
-RMS = np.asarray(res.rms_offset).reshape(shape)
-ok = (np.asarray(res.completed) & ~np.asarray(res.off_track)).reshape(shape)
-print(f"all laps completed on track: {bool(ok.all())}")
-"""),
-    code("""
-fig, axes = plt.subplots(2, len(A_LAT), figsize=(11, 6.5), sharex=True, constrained_layout=True)
-for j, a_lat in enumerate(A_LAT):
-    for k, skill in enumerate(SKILLS):
-        axes[0, j].plot(SHARES, J[:, j, k], "o-", ms=3, label=f"skill {skill:g}")
-        axes[1, j].plot(SHARES, T[:, j, k], "o-", ms=3, label=f"skill {skill:g}")
-    axes[0, j].set_title(f"a_lat_max = {a_lat:g} m/s^2")
-    axes[0, j].set_ylabel("objective J [s]")
-    axes[1, j].set_ylabel("lap time T [s]")
-    axes[1, j].set_xlabel("front roll-stiffness share [-]")
-    for ax in axes[:, j]:
-        ax.grid(alpha=0.3)
-axes[0, 0].legend(fontsize=8)
-show(fig)
-
-
-def refine(x, y):
-    \"\"\"Minimum of the parabola through the best grid point and its neighbours.\"\"\"
-    i = int(np.clip(np.argmin(y), 1, len(x) - 2))
-    c2, c1, _ = np.polyfit(x[i - 1 : i + 2], y[i - 1 : i + 2], 2)
-    return float(-c1 / (2 * c2)) if c2 > 0 else float(x[np.argmin(y)])
-
-
-best = {}
-table = []
-for j, a_lat in enumerate(A_LAT):
-    for k, skill in enumerate(SKILLS):
-        best[(a_lat, skill)] = refine(SHARES, J[:, j, k])
-        table.append(
-            {
-                "a_lat_max": a_lat,
-                "skill": skill,
-                "best grid share": float(SHARES[np.argmin(J[:, j, k])]),
-                "refined share": round(best[(a_lat, skill)], 3),
-                "refined share, T only": round(refine(SHARES, T[:, j, k]), 3),
-                "J range over shares [s]": round(float(np.ptp(J[:, j, k])), 4),
-                "T range over shares [s]": round(float(np.ptp(T[:, j, k])), 4),
-                "min J [s]": round(float(J[:, j, k].min()), 4),
-            }
-        )
-display(Markdown(markdown_table(table)))
-"""),
-    md(r"""
-## Gradient descent on the share, one run per skill
-
-At `a_lat_max = 9 m/s^2`, every run starts from an oversteering share of 0.35. One `LapProblem`
-and one `Adam` serve every skill: the driver is an argument of the compiled update, so only
-the first step compiles. Adam's learning rate is in the unconstrained (logit) units, where it
-is about the step per update: a large rate first, to travel, then a small one to settle
-(`Adam.set_lr` changes it in the optimiser state, without recompiling; the second phase
-continues the first one's history).
-"""),
-    code("""
-A_OPT = 9.0
-PHASES = [(0.3, 7), (0.05, 5)] if SMALL else [(0.3, 8), (0.05, 10)]  # (learning rate, steps)
-limits = sp.SpeedProfileParams(a_lat_max=A_OPT)
-problem = LapProblem.create(trk, car, limits, ["roll_front_share"])
-adam = Adam(problem.loss, problem.space, lr=PHASES[0][0])
-lo, hi = problem.space.lo[0], problem.space.hi[0]
-print(f"box of the share: {lo:.3f} .. {hi:.3f}; {problem.n_steps} lap steps")
-runs = {}
-t0 = time.perf_counter()
-for skill in SKILLS:
-    args = (car, drv.make_driver(car, skill=skill), limits)
-    state, history = adam.init([0.35]), []
-    for lr, steps in PHASES:
-        state = adam.set_lr(state, lr)
-        run = adam.run(args, steps, state, history=history, tol=0.0, progress=False)
-        state, history = run.state, run.history
-    runs[skill] = run
-n_total = sum(steps for _, steps in PHASES)
-print(f"{len(SKILLS)} x {n_total} Adam steps in {time.perf_counter() - t0:.0f} s")
-
-fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 3.6), constrained_layout=True)
-for skill, run in runs.items():
-    steps = [h["step"] for h in run.history]
-    share = [h["params"]["roll_front_share"] for h in run.history]
-    ax1.plot(steps, share, "o-", ms=3, label=f"skill {skill:g}")
-    ax2.plot(steps, [h["cost"] for h in run.history], "o-", ms=3, label=f"skill {skill:g}")
-ax1.axhline(best[(A_OPT, SKILLS[0])], color="0.5", ls="--", lw=0.8, label="sweep optimum (skill 1)")
-for ax in (ax1, ax2):
-    ax.axvline(PHASES[0][1] - 0.5, color="0.7", lw=0.8)
-ax1.set_ylabel("front roll-stiffness share [-]")
-ax2.set_ylabel("objective J [s]")
-for ax in (ax1, ax2):
-    ax.set_xlabel("Adam step")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-show(fig)
-
-table = []
-for skill, run in runs.items():
-    b = run.best
-    last = run.history[-1]
-    phase2 = [h["cost"] for h in run.history[PHASES[0][1] :]]
-    table.append(
+rows = []
+for p in drv.HUMAN_PROFILES:
+    d = drv.make_driver(presets.get_preset("understeer"), profile=p)
+    rows.append(
         {
-            "skill": skill,
-            "best share (Adam)": round(b["params"]["roll_front_share"], 4),
-            "J there [s]": round(b["cost"], 4),
-            "lap time there [s]": round(b["lap_time"], 4),
-            "dJ/dshare there": f"{b['grad']['roll_front_share']:.3g}",
-            "last share": round(last["params"]["roll_front_share"], 4),
-            "J spread, 2nd phase [ms]": round(1e3 * (max(phase2) - min(phase2)), 3),
-            "sweep refined share": round(best[(A_OPT, skill)], 3),
+            "profile": p,
+            "law": d.law,
+            "reaction delay [s]": float(d.reaction_delay_s),
+            "steering lag [s]": float(d.steer_lag_s),
+            "believed mass [-]": float(d.multipliers.mass),
+            "xi / omega / K_p": f"{float(d.xi):g} / {float(d.omega):g} / {float(d.kp):g}",
         }
     )
-display(Markdown(markdown_table(table)))
+display(Markdown(markdown_table(rows)))
 """),
     md(r"""
-## The optimal share against driver skill
+## The study
 """),
     code("""
-fig, ax = plt.subplots(figsize=(7.5, 4), constrained_layout=True)
-for a_lat in A_LAT:
-    label = f"sweep + parabola, a_lat_max {a_lat:g}"
-    ax.plot(SKILLS, [best[(a_lat, s)] for s in SKILLS], "o-", label=label)
-adam_best = [runs[s].best["params"]["roll_front_share"] for s in SKILLS]
-ax.plot(SKILLS, adam_best, "s--", label=f"Adam, a_lat_max {A_OPT:g}")
-ax.axhline(0.55, color="0.6", lw=0.8, label="default preset (0.55)")
-ax.set_xlabel("driver skill multiplier (internal-model mass) [-]")
-ax.set_ylabel("optimal front roll-stiffness share [-]")
-ax.set_ylim(0.25, 0.8)
-ax.grid(alpha=0.3)
-ax.legend(fontsize=8)
-show(fig)
+if SMALL:
+    settings = dict(profiles=("machine", "novice"), steps=2, robust_steps=2, grid=3)
+else:
+    settings = dict(profiles=drv.HUMAN_PROFILES, steps=15, robust_steps=12, grid=9)
+t0 = time.perf_counter()
+result = population.run_study("windsor_f463", "understeer", progress=False, **settings)
+print(f"{result['wall_s']:.0f} s for {settings}")
+display(Markdown(population.summary_tables(result)))
+"""),
+    code("""
+conv, bf = study_figures(result)
+show(conv)
+show(bf)
+for p, b in result["brute_force"].items():
+    print(
+        f"{p}: optimiser's roll share {b['optimiser_share']:.3f}, best of the grid "
+        f"{b['best_share']}, within one grid step: {b['within_one_step']}"
+    )
+"""),
+    md(r"""
+## What a setup made for one driver costs another
+
+`cross[setup][driver]`: each driver with its own optimal gains on each setup. The regret of a
+driver on a setup is its cost there minus its cost on its own optimum.
+"""),
+    code("""
+profiles = result["profiles"]
+rows = []
+for d in profiles:
+    own = result["cross"][d][d]["cost"]
+    row = {"driver": d, "own optimum J [s]": round(own, 3)}
+    for s_name in [*profiles, "base", "robust"]:
+        if s_name == d or s_name not in result["cross"]:
+            continue
+        lap = result["cross"][s_name][d]
+        row[f"on {s_name} setup [s]"] = (
+            f"{lap['cost'] - own:+.3f}" + ("" if lap["valid"] else " (not valid)")
+        )
+    rows.append(row)
+display(Markdown(markdown_table(rows)))
 """),
     md(r"""
 ## What the numbers say
@@ -1384,15 +1326,15 @@ def ruff_format(paths) -> None:
     subprocess.run([ruff, "format", "--quiet", *map(str, paths)], check=True, cwd=ROOT)
 
 
-def execute(path: Path) -> float:
+def execute(path: Path, full: bool = False) -> float:
     from nbclient import NotebookClient
 
     nb = nbformat.read(path, as_version=4)
-    os.environ["DIFFVEH_NB_SMALL"] = "1"
+    os.environ["DIFFVEH_NB_SMALL"] = "0" if full else "1"
     client = NotebookClient(
         nb,
         kernel_name="python3",
-        timeout=600,
+        timeout=3600 if full else 600,
         record_timing=False,
         resources={"metadata": {"path": str(NB_DIR)}},
     )
@@ -1426,6 +1368,9 @@ def main(argv=None) -> int:
     parser.add_argument("only", nargs="*", help="prefixes of the notebooks to build (default all)")
     parser.add_argument("--execute", action="store_true", help="execute in place (keep outputs)")
     parser.add_argument(
+        "--full", action="store_true", help="execute with the full settings (DIFFVEH_NB_SMALL=0)"
+    )
+    parser.add_argument(
         "--keep-outputs",
         action="store_true",
         help="carry the outputs of unchanged code cells over from the existing files",
@@ -1449,7 +1394,7 @@ def main(argv=None) -> int:
             note = f", outputs kept for {keep_outputs(nb, path)} of {n_code} code cells"
         nbformat.write(nb, path)
         if args.execute:
-            wall = execute(path)
+            wall = execute(path, full=args.full)
             note = f", executed in {wall:.0f} s, {path.stat().st_size / 1e3:.0f} kB"
         print(f"wrote {path.relative_to(ROOT)}{note}", flush=True)
     return 0

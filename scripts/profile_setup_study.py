@@ -26,40 +26,11 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diffveh.output import save_figure, write_new_json, write_new_text  # noqa: E402
+from optimise.plots import study_figures  # noqa: E402
 from optimise.population import run_study, summary_tables  # noqa: E402
-
-
-def figures(result):
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    for p, hist in result["history"].items():
-        ax.plot([h["step"] for h in hist], [h["cost"] for h in hist], "o-", ms=3, label=p)
-    rh = result["robust"]["history"]
-    ax.plot([h["step"] for h in rh], [h["mean_cost"] for h in rh], "k--", label="robust (mean)")
-    ax.set_xlabel("Adam step")
-    ax.set_ylabel("cost [s]")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title(f"{result['track']}: optimisation per profile")
-    conv = fig
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
-    for p, bf in result["brute_force"].items():
-        costs = [lap["cost"] if lap["valid"] else float("nan") for lap in bf["laps"]]
-        (line,) = ax.plot(bf["shares"], costs, "o-", label=p)
-        ax.axvline(bf["optimiser_share"], color=line.get_color(), ls=":")
-    ax.set_xlabel("front roll-stiffness share [-]")
-    ax.set_ylabel("cost [s] (other parameters at the optimum)")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    ax.set_title("brute force over the roll share (dotted: the optimiser's)")
-    return conv, fig
 
 
 def main():
@@ -85,7 +56,7 @@ def main():
     print(md)
     write_new_text(out / "tables.md", md)
     write_new_json(out / "study.json", result)
-    conv, bf = figures(result)
+    conv, bf = study_figures(result)
     save_figure(conv, out / "convergence.png")
     save_figure(bf, out / "bruteforce.png")
     print(f"study took {result['wall_s']} s; wrote {out}/", file=sys.stderr)

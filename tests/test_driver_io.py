@@ -76,7 +76,7 @@ def test_get_driver_by_profile_or_path(tmp_path, car):
     assert float(driver_io.get_driver("novice", car, skill=1.1).multipliers.mass) == 1.1
     with pytest.raises(ValueError, match="unknown driver 'pro'"):
         driver_io.get_driver("pro", car)
-    with pytest.raises(FileNotFoundError, match="missing.toml"):
+    with pytest.raises(FileNotFoundError, match=r"missing\.toml"):
         driver_io.get_driver(tmp_path / "missing.toml", car)
     with pytest.raises(ValueError, match="--law"):
         driver_io.get_driver("machine", car, law="pid")
