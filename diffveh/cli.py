@@ -211,20 +211,10 @@ def vehicle_share(car):
 
 
 def _add_car_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--vehicle", default="default", help="preset name or TOML file")
-    from diffveh import driver as drv_mod
+    from diffveh.cli_opt import add_driver_args
 
-    p.add_argument(
-        "--driver",
-        default="machine",
-        help=f"driver profile ({', '.join(drv_mod.PROFILES)}) or TOML file (default machine)",
-    )
-    p.add_argument(
-        "--law",
-        default=None,
-        choices=drv_mod.LAWS,
-        help=f"lateral law (default: the profile's, else {drv_mod.DEFAULT_LAW})",
-    )
+    p.add_argument("--vehicle", default="default", help="preset name or TOML file")
+    add_driver_args(p)
     p.add_argument(
         "--driver-skill",
         type=float,

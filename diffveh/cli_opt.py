@@ -60,7 +60,8 @@ def _limits(args):
     return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
 
 
-def _add_driver_args(p, defaults: bool = True) -> None:
+def add_driver_args(p, defaults: bool = True) -> None:
+    """``--driver PROFILE_OR_TOML`` and ``--law LAW`` (lap, sweep, optimise)."""
     from diffveh import driver as drv
 
     p.add_argument(
@@ -103,7 +104,7 @@ def register(subparsers) -> None:
         metavar="NAME=LO:HI:N",
         help="swept parameter: N values from LO to HI (or NAME=V1,V2,...); repeatable",
     )
-    _add_driver_args(p)
+    add_driver_args(p)
     p.add_argument(
         "--driver-skill",
         default=None,
@@ -134,7 +135,7 @@ def register(subparsers) -> None:
         help=f"comma-separated names to optimise, of {', '.join(NAMES)} "
         "(default roll_front_share,xi,omega,kp,a_lat_max)",
     )
-    _add_driver_args(p, defaults=False)
+    add_driver_args(p, defaults=False)
     p.add_argument(
         "--driver-skill",
         type=float,

@@ -34,11 +34,11 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from pathlib import Path
 
 from diffveh import driver as drv
 from diffveh.output import write_new_text
+from diffveh.params_io import read_toml
 
 __all__ = ["KEYS", "driver_to_toml", "get_driver", "load_driver_toml", "save_driver_toml"]
 
@@ -125,14 +125,7 @@ def load_driver_toml(path: str | os.PathLike, car, law: str | None = None):
             names the file and the key).
     """
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{p}: driver file not found")
-    try:
-        with p.open("rb") as fh:
-            table = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{p}: not valid TOML: {err}") from None
-    return driver_from_table(table, car, p, law)
+    return driver_from_table(read_toml(p, "driver file"), car, p, law)
 
 
 def driver_to_toml(driver: drv.DriverParams, title: str = "diffveh driver") -> str:

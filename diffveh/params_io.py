@@ -333,6 +333,17 @@ def _check_consistency(params: VehicleParams, path, table) -> None:
             )
 
 
+def read_toml(path: Path, what: str) -> dict:
+    """The table of a TOML file; ``FileNotFoundError`` / ``ValueError`` naming the file."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: {what} not found")
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: not valid TOML: {err}") from None
+
+
 def load_vehicle_toml(path: str | os.PathLike) -> VehicleParams:
     """Read vehicle parameters from a TOML file (module docstring for the format).
 
@@ -351,14 +362,7 @@ def load_vehicle_toml(path: str | os.PathLike) -> VehicleParams:
         >>> # p = load_vehicle_toml("my_car.toml")
     """
     p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"{p}: vehicle parameter file not found")
-    try:
-        with p.open("rb") as fh:
-            table = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{p}: not valid TOML: {err}") from None
-    return _params_from_table(table, p)
+    return _params_from_table(read_toml(p, "vehicle parameter file"), p)
 
 
 def _fmt(x: float) -> str:

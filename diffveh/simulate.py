@@ -10,13 +10,14 @@ with ``n`` the lateral offset (left positive) and ``dpsi`` the heading error; th
 and heading error directly and smoothly (no nearest-point search in the loop, so costs are
 smooth functions of the parameters). World x, y, psi are integrated too, for plots.
 
-One step (:func:`step`) reads like the physics: preview and driver (the law's steering command
-through the driver's reaction delay and steering lag, :func:`diffveh.driver.human_steer`;
-controls held over the step), then the vehicle model (loads, tyres, body forces inside ``vehicle.evaluate``), then the
-integrator. The lap starts at s = 0 on the line at the reference speed, runs a fixed number of
-steps (static), and stops integrating after the finish line (a done mask; ``lax.cond`` skips
-the work). The lap time is the finish-line crossing interpolated within its step, which is a
-differentiable function of the parameters.
+One step (:func:`step`) reads like the physics: preview and driver (the law's steering
+command through the driver's reaction delay and steering lag,
+:func:`diffveh.driver.human_steer`; controls held over the step), then the vehicle model
+(loads, tyres, body forces inside ``vehicle.evaluate``), then the integrator. The lap starts
+at s = 0 on the line at the reference speed, runs a fixed number of steps (static), and stops
+integrating after the finish line (a done mask; ``lax.cond`` skips the work). The lap time is
+the finish-line crossing interpolated within its step, which is a differentiable function of
+the parameters.
 
 Failures are data (SPEC sec. 7): leaving the track (|offset| beyond the half width), spinning
 (|heading error| > 90 deg), and a non-finite state are flagged with the time and distance they

@@ -75,6 +75,24 @@ def _valid(aux, i=None) -> np.ndarray:
     return get("completed") & ~get("off_track") & ~get("spun") & ~get("non_finite")
 
 
+def _adam_loop(evaluate, z, steps, lr, lr_final, record):
+    """optax Adam with a half-cosine learning rate from ``lr`` to ``lr_final``: ``steps``
+    updates of ``z``; ``evaluate(z) -> (cost, aux, grad)``; ``record(k, z, cost, aux,
+    seconds)`` sees every evaluated point, the last one included. Non-finite gradient entries
+    (a lap that went non-finite) are zeroed rather than poisoning the optimiser state."""
+    opt = optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), lr_final / lr))
+    state = opt.init(z)
+    for k in range(steps + 1):
+        t0 = time.perf_counter()
+        c, aux, g = jax.block_until_ready(evaluate(z))
+        record(k, z, c, aux, time.perf_counter() - t0)
+        if k == steps:
+            break
+        g = jnp.where(jnp.isfinite(g), g, 0.0)
+        updates, state = opt.update(g, state, z)
+        z = optax.apply_updates(z, updates)
+
+
 class Study:
     """The compiled pieces of the study for one track and base car (see the module doc)."""
 
@@ -125,18 +143,15 @@ class Study:
     def optimise_profiles(self, steps, lr=0.1, lr_final=0.02, progress=True):
         """Adam per profile (one batch); returns per-profile history and best points."""
         n_move = self.moving.size
-        z = jnp.asarray(np.stack([self.moving.to_unconstrained(x[:n_move]) for x in self.x0]))
+        z0 = jnp.asarray(np.stack([self.moving.to_unconstrained(x[:n_move]) for x in self.x0]))
         fixed = jnp.asarray(self.fixed)
-        opt = optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), lr_final / lr))
-        state = opt.init(z)
         history = [[] for _ in self.profiles]
         best = [None for _ in self.profiles]
-        for k in range(steps + 1):
-            t0 = time.perf_counter()
-            c, aux, g = jax.block_until_ready(self.per_profile(z, fixed))
+
+        def record(k, z, c, aux, seconds):
             x_move = np.asarray(jax.vmap(self.moving.from_unconstrained)(z))
             ok = _valid(aux)
-            for i, _p in enumerate(self.profiles):
+            for i in range(len(self.profiles)):
                 entry = {
                     "step": k,
                     "cost": float(c[i]),
@@ -150,53 +165,44 @@ class Study:
                     if best[i] is None or entry["cost"] < best[i]["cost"]:
                         best[i] = entry
             _say(
-                f"profiles step {k}/{steps} ({time.perf_counter() - t0:.1f} s): cost "
+                f"profiles step {k}/{steps} ({seconds:.1f} s): cost "
                 + ", ".join(
                     f"{p} {float(c[i]):.3f}{'' if ok[i] else '*'}"
                     for i, p in enumerate(self.profiles)
                 ),
                 progress,
             )
-            if k == steps:
-                break
-            g = jnp.where(jnp.isfinite(g), g, 0.0)
-            updates, state = opt.update(g, state, z)
-            z = optax.apply_updates(z, updates)
+
+        _adam_loop(lambda z: self.per_profile(z, fixed), z0, steps, lr, lr_final, record)
         return history, best
 
     def optimise_robust(self, gains, steps, lr=0.1, lr_final=0.02, progress=True):
         """Adam on the levers for the mean cost over the profiles (each with ``gains``)."""
-        zl = self.levers.to_unconstrained(self.x0[0, : len(LEVERS)])
+        z0 = self.levers.to_unconstrained(self.x0[0, : len(LEVERS)])
         gains = jnp.asarray(gains)
         fixed = jnp.asarray(self.fixed)
-        opt = optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), lr_final / lr))
-        state = opt.init(zl)
-        history, best = [], None
-        for k in range(steps + 1):
-            t0 = time.perf_counter()
-            c, aux, g = jax.block_until_ready(self.robust(zl, gains, fixed))
+        history, best = [], []
+
+        def record(k, z, c, aux, seconds):
             ok = _valid(aux)
             entry = {
                 "step": k,
                 "mean_cost": float(jnp.mean(c)),
                 "costs": [float(v) for v in c],
                 "valid": bool(np.all(ok)),
-                "params": self.levers.floats(self.levers.from_unconstrained(zl)),
+                "params": self.levers.floats(self.levers.from_unconstrained(z)),
             }
             history.append(entry)
-            if entry["valid"] and (best is None or entry["mean_cost"] < best["mean_cost"]):
-                best = entry
+            if entry["valid"] and (not best or entry["mean_cost"] < best[0]["mean_cost"]):
+                best[:] = [entry]
             _say(
-                f"robust step {k}/{steps} ({time.perf_counter() - t0:.1f} s): mean cost "
+                f"robust step {k}/{steps} ({seconds:.1f} s): mean cost "
                 f"{entry['mean_cost']:.3f}{'' if entry['valid'] else ' (a lap not valid)'}",
                 progress,
             )
-            if k == steps:
-                break
-            g = jnp.where(jnp.isfinite(g), g, 0.0)
-            updates, state = opt.update(g, state, zl)
-            zl = optax.apply_updates(zl, updates)
-        return history, best
+
+        _adam_loop(lambda z: self.robust(z, gains, fixed), z0, steps, lr, lr_final, record)
+        return history, (best[0] if best else None)
 
     # ------------------------------------------------------------------ checks
     def full_vector(self, levers: dict, gains: dict, i: int) -> np.ndarray:

@@ -1070,6 +1070,7 @@ a 9-point grid), the same as `python scripts/profile_setup_study.py --out DIR`.
         """
 import time
 
+import matplotlib.pyplot as plt
 from IPython.display import Markdown, display
 
 from diffveh import driver as drv
@@ -1135,11 +1136,13 @@ for d in profiles:
     own = result["cross"][d][d]["cost"]
     row = {"driver": d, "own optimum J [s]": round(own, 3)}
     for s_name in [*profiles, "base", "robust"]:
-        if s_name == d or s_name not in result["cross"]:
+        if s_name not in result["cross"]:
             continue
         lap = result["cross"][s_name][d]
         row[f"on {s_name} setup [s]"] = (
-            f"{lap['cost'] - own:+.3f}" + ("" if lap["valid"] else " (not valid)")
+            "own"
+            if s_name == d
+            else f"{lap['cost'] - own:+.3f}" + ("" if lap["valid"] else " (not valid)")
         )
     rows.append(row)
 display(Markdown(markdown_table(rows)))
@@ -1205,31 +1208,28 @@ SUMMARIES = {
   transfer between the axles, the jacking fixed point supplies the geometric part.
 """,
     "SUMMARY03": r"""
-* All six laps completed on track. The understeer setup laps in 124.518-124.544 s, the
-  oversteer setup in 124.583-124.616 s: 64-72 ms (0.05-0.06 %) slower at each multiplier.
-* The driver's skill hardly changes the lap. From multiplier 1.0 to 1.5 the lap time falls by
-  26 ms (understeer) and 34 ms (oversteer) and the steer changes by at most 0.27 and 0.33 deg
-  (RMS 0.03 and 0.04 deg). The path moves more: the offset by up to 7.1 and 6.4 cm, and the
-  RMS offset falls (0.1327 to 0.1186 m, and 0.1379 to 0.1254 m), so the driver who expects
-  more understeer follows the line a little better. For the lap and the steer this is the
-  thesis's finding of only a marginal difference, reproduced.
-* Why so little: both setups have the same linear understeer gradient (1.6496 deg/g), so the
-  drivers' internal models do not depend on the setup (1.6496, 2.0621, 2.4745 deg/g for the
-  three multipliers), and the feedback (`omega` = 4 rad/s, `K_p` = 4) absorbs the error of
-  the feedforward: at 7 m/s^2 multiplier 1.5 adds 0.825 deg/g x 7 / 9.81 = 0.59 deg of
-  feedforward steer, and the steer actually driven differs by at most 0.33 deg. That the
-  larger multiplier helps is consistent with notebook 02: the 10-DOF car understeers more
-  than the linear model (more so towards the limit), so a driver who overestimates the
-  linear model's understeer is closer to the real car.
-* The setup matters more than the skill for the steer and the lap time, not for the path:
-  understeer against oversteer differ by up to 1.56 deg in steer (RMS 0.40-0.41 deg) and by
-  64-72 ms, but by at most 4.8 cm in offset (RMS 1.2-1.5 cm), less than multiplier 1.5 moves
-  the understeer car (7.1 cm, RMS 2.4 cm). The oversteer car needs less steer in the corners
-  (peak 12.6 against 13.7 deg), as its handling diagram (notebook 02) predicts.
-* The understeer car's tyres never exceed 0.95 utilisation (peak 0.929). The oversteer car's
-  most loaded tyre is above 0.95 in 5.6-5.8 % of the records, almost always the rear-left,
-  driven wheel, and the driver is on the throttle in 74-75 % of those records: with more of
-  the load transfer at the rear, the rear tyres run out of grip first when they also drive.
+* With the thesis's law (eq. 3.10) and its tuned gains (xi 1.5, omega 5 rad/s, K_p 0), all
+  six laps complete on track. The understeer setup laps in 124.758-124.830 s, the oversteer
+  setup in 124.763-124.822 s: at each multiplier the two setups differ by 4-8 ms.
+* The driver's skill now matters more than the setup. From multiplier 1.0 to 1.5 the RMS
+  offset falls by 25 % (understeer, 0.356 to 0.266 m) and 19 % (oversteer, 0.325 to
+  0.263 m), the path moves by up to 0.48 m (RMS 9.8 cm), the steer by up to 2.0 deg, and the
+  lap time falls by 72 and 59 ms. Understeer against oversteer at the same multiplier moves
+  the path by at most 0.16 m (RMS 4.4 cm at 1.0, 2.6 cm at 1.5).
+* Why: in the thesis's law the path correction passes through the internal understeer
+  gradient alone, `K_us,int omega^2` per metre of offset, and the multiplier scales it
+  (1.6496, 2.0621, 2.4745 deg/g): the driver who believes the car heavier corrects harder.
+  With Heilmeier's form (last table) the correction passes through `L + K_us,int u^2 + K_p`
+  and the same change of multiplier gives only 10.6 % and 9.1 % of RMS offset and 26 and
+  33 ms of lap time.
+* The understeer car's tyres barely reach 0.95 utilisation (0.08 % of the records at
+  multiplier 1.0, none at 1.5). The oversteer car's most loaded tyre is above 0.95 in
+  5.8-6.3 % of the records, almost always the rear-left, driven wheel, with the driver on the
+  throttle in 81-84 % of those records: with more of the load transfer at the rear, the rear
+  tyres run out of grip first when they also drive.
+* Within the thesis's own gain range (xi 0.3-0.5, omega 1.6-2.0) the cars leave the 3.5 m
+  half-width course: the standing offset of the thesis's law in a steady turn is
+  `a_y / omega^2`, 2.2 m at 7 m/s^2 (docs/driver.md).
 """,
     "SUMMARY04": r"""
 * Reverse-mode AD and central differences (h = 1e-4 of the value) agree for all five
@@ -1265,33 +1265,29 @@ SUMMARIES = {
     balance matters much more when the driver drives closer to the tyres' limit.
 """,
     "SUMMARY05": r"""
-* All 36 laps of the sweep completed on track (Norisring, small settings).
-* At the default lateral limit (7 m/s^2) the setup hardly matters: over shares 0.28 to 0.78
-  the objective varies by 14-15 ms and the lap time by 11 ms (of about 96 s). The best share
-  for the objective is 0.47-0.48; for the lap time alone it is 0.57 (the RMS-offset term
-  prefers the lower share, as the gradients of notebook 04 say).
-* At 9 m/s^2 the balance matters: the objective varies by 0.47-0.48 s and the lap time by
-  0.40 s across the grid, worst at the oversteering end (0.28). The best share is 0.590-0.593
-  by the sweep (parabola on a 0.1 grid through a V-shaped minimum) and 0.583-0.584 by Adam.
-  From 0.35, Adam reached the optimum region in 7 large steps (learning rate 0.3) and
-  settled in 5 small ones (0.05); over the second phase the objective changed by less than
-  0.7 ms, with a gradient of -0.006 to -0.020 s per unit share at the best point: the
-  objective is flat near the optimum, and Adam's best J equals the sweep's best grid point
-  (0.58) to 0.1 ms.
-* The optimum hardly moves with the driver's skill: for multipliers 1.0, 1.25 and 1.5 the
-  refined shares agree within 0.003 at 9 m/s^2 and within 0.011 at 7 m/s^2, and Adam's best
-  point is 0.583-0.584 for all three. Skill shifts the objective as a whole, by about 64 ms
-  per 0.25 of multiplier at 9 m/s^2 (minimum 91.6185, 91.5486, 91.4901 s) and about 30 ms at
-  7 m/s^2, mostly through a smaller offset (the driver who expects more understeer follows
-  the line better, as in notebook 03); the lap times at Adam's optimum differ by 13 ms
-  (90.1098 to 90.0968 s).
-* So, for this machine driver with its stiff feedback loop, the best roll-stiffness
-  distribution depends on how close to the limit it drives (about 0.48 at 7 m/s^2, 0.58-0.59
-  at 9 m/s^2 for this objective), not on how well it knows the car's mass: the thesis's
-  marginal difference between skills holds up under optimisation. The default preset's 0.55
-  lies between the two optima. Limits of this study: one short circuit, one set of driver
-  gains, one objective; the full settings (`DIFFVEH_NB_SMALL=0`) run the thesis course with
-  more shares and skills 0.8 to 2.0.
+* Full settings (four profiles, 15 Adam steps each in one batch, a 9-point grid, 12 robust
+  steps; 580 s on the 2-core machine). Every profile found a valid optimum, and each lowered
+  its objective from the understeer preset's: machine 125.871 -> 125.224 s, expert 126.206 ->
+  125.403, average 129.546 -> 126.243, novice 128.423 -> 126.354.
+* A machine can drive any roll split: every share of the range completes, and its objective
+  varies by only 14 ms over shares 0.40-0.79. That is why its optimiser's share (0.705) is not
+  within a grid step of the grid's best (0.531): the point it stopped at costs 6 ms more on a
+  flat surface. Humans cannot: the expert completes the lap from a front share of 0.40 up,
+  the average driver from 0.66 (with a window at 0.47), the novice from 0.59. The more limited
+  the driver, the more understeer the setup needs just to be drivable, and the novice's
+  optimum is the most understeering (share 0.753, weight further back, the least rear roll
+  and compliance steer).
+* The machine-optimal setup makes the novice spin (so do the expert's and the average
+  driver's optima); the novice-optimal setup costs the machine 65 ms (0.05 %) and the expert
+  100 ms. The robust setup (share 0.748, close to the novice's) costs the machine 24 ms, the
+  expert 44 ms and the novice 105 ms over their own optima, and beats the average driver's own
+  optimum by 67 ms: the 15-step optimisations are not fully converged (every best point is
+  the last step), so their objectives would fall by a few more ms; the feasibility boundaries
+  do not depend on that.
+* This is the thesis's question answered beyond the thesis: with drivers that have a human's
+  delay, lag and belief, the best setup does move with the driver, from "anything" for the
+  machine to "clearly understeering" for the novice, and a setup for everyone is set by its
+  weakest driver's stability.
 """,
 }
 

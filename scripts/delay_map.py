@@ -1,17 +1,19 @@
-"""The map a user wants: reaction delay x front roll share, per circuit and setup.
+"""The map a user wants: reaction delay x front roll share, per circuit.
 
     python scripts/delay_map.py --out runs/delay-map [--tracks windsor_f463,Norisring,BrandsHatch]
-        [--delays 0:0.4:9] [--shares 5] [--driver average]
+        [--delays 0:0.4:9] [--shares 0.28,0.4,0.55,0.65,0.75] [--driver average]
 
-For each circuit and each of the ``understeer`` and ``oversteer`` presets, one batched
-computation over the grid (reaction delay 0-0.4 s) x (front roll share over the car's
-achievable range), driven by ``--driver`` (default the ``average`` profile: its gains, lag
-and belief; only the delay is swept). Prints, per circuit, the critical delay of every
-(setup, share): the smallest delay of the grid at which the lap is no longer completed on
-track (leaves the track or spins); ``> max`` if every delay of the grid completes.
+The ``understeer`` and ``oversteer`` presets differ only in the front roll-stiffness share
+(0.75 and 0.28; ``default`` 0.55), so one grid of shares that contains theirs covers both
+setups: for each circuit, one batched computation over (reaction delay 0-0.4 s) x (front roll
+share, default: the oversteer, default and understeer presets' shares and two between),
+driven by ``--driver`` (default the ``average`` profile: its gains, lag and belief; only the
+delay is swept). Prints, per circuit, the critical delay of every share: the smallest delay of
+the grid at which the lap is no longer completed on track (leaves the track or spins);
+``> max`` if every delay of the grid completes.
 
 Writes into the new folder ``--out``: ``delay-map-<track>.png`` (lap time and RMS offset
-over the grid, one row per setup, failures crossed out, the critical delay drawn),
+over the grid, failures crossed out, the critical delay drawn),
 ``delay-map.json`` (every lap and the critical delays) and ``critical-delays.md``. Sets the
 XLA CPU flag of SPEC sec. 10 (before JAX starts) unless XLA_FLAGS is already set, and float64.
 """
@@ -46,7 +48,8 @@ from diffveh import speed_profile as sp  # noqa: E402
 from diffveh.output import save_figure, write_new_json, write_new_text  # noqa: E402
 from optimise.space import ROLL_SHARE_BOX  # noqa: E402
 
-SETUPS = ("understeer", "oversteer")
+#: The presets' front roll shares (diffveh.presets), marked in the table.
+PRESET_SHARES = {0.28: "oversteer", 0.55: "default", 0.75: "understeer"}
 
 
 def valid(row) -> bool:
@@ -74,7 +77,7 @@ def figure(track_name, by_setup, delays, shares, driver_name):
         squeeze=False,
         constrained_layout=True,
     )
-    for i, (setup, (rows, crit)) in enumerate(by_setup.items()):
+    for i, (rows, crit) in enumerate(by_setup.values()):
         for j, (key, label) in enumerate(
             (("lap_time_s", "lap time [s]"), ("rms_offset_m", "RMS offset [m]"))
         ):
@@ -95,7 +98,9 @@ def figure(track_name, by_setup, delays, shares, driver_name):
             ax.plot(shares, cs, "w--", lw=1.5, label="critical delay")
             ax.set_xlabel("front roll-stiffness share [-]")
             ax.set_ylabel("reaction delay [s]")
-            ax.set_title(f"{setup}: {label} (x: off track or spun)")
+            ax.set_title(f"{label} (x: off track or spun)")
+            for share, name in PRESET_SHARES.items():
+                ax.annotate(name, (share, delays[-1]), color="w", fontsize=8, ha="center", va="top")
             if j == 0:
                 ax.legend(loc="upper right", fontsize=8)
     fig.suptitle(f"{track_name}: reaction delay x roll share, driver {driver_name}")
@@ -112,7 +117,7 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--tracks", default="windsor_f463,Norisring,BrandsHatch")
     ap.add_argument("--delays", default="0:0.4:9", help="LO:HI:N reaction delays [s]")
-    ap.add_argument("--shares", type=int, default=5, help="roll shares over the range")
+    ap.add_argument("--shares", default="0.28,0.4,0.55,0.65,0.75", help="front roll shares")
     ap.add_argument("--driver", default="average", help="profile or driver TOML")
     args = ap.parse_args()
     out = Path(args.out)
@@ -126,46 +131,45 @@ def main():
     for track_name in args.tracks.split(","):
         track, raw = track_io.load_track(track_name)
         by_setup = {}
-        for setup in SETUPS:
-            car = presets.get_preset(setup)
-            lo, hi = vehicle.achievable_roll_share_range(car)
-            lo, hi = max(lo, ROLL_SHARE_BOX[0]), min(hi, ROLL_SHARE_BOX[1])
-            shares = np.round(np.linspace(lo + 0.01, hi - 0.01, args.shares), 4)
-            drv = driver_io.get_driver(args.driver, car)
-            t0 = time.time()
-            rows = batch.sweep(
-                track,
-                car,
-                {"reaction_delay_s": list(delays), "roll_front_share": list(shares)},
-                [float(drv.multipliers.mass)],
-                limits,
-                config,
-                driver=drv,
-                track_name=raw.name,
-                vehicle_name=setup,
-                progress=True,
+        car = presets.get_preset("understeer")
+        lo, hi = vehicle.achievable_roll_share_range(car)
+        shares = np.array([float(x) for x in args.shares.split(",")])
+        if np.any(shares < max(lo, ROLL_SHARE_BOX[0])) or np.any(
+            shares > min(hi, ROLL_SHARE_BOX[1])
+        ):
+            sys.exit(f"--shares: expected shares in the achievable range {lo:.3f}..{hi:.3f}")
+        drv = driver_io.get_driver(args.driver, car)
+        t0 = time.time()
+        rows = batch.sweep(
+            track,
+            car,
+            {"reaction_delay_s": list(delays), "roll_front_share": list(shares)},
+            [float(drv.multipliers.mass)],
+            limits,
+            config,
+            driver=drv,
+            track_name=raw.name,
+            vehicle_name="understeer preset, roll share swept",
+            progress=True,
+        )
+        crit = critical_delays(rows, delays, shares)
+        by_setup["roll share"] = (rows, crit)
+        all_rows += rows
+        print(
+            f"{raw.name}: {len(rows)} laps in {time.time() - t0:.0f} s", file=sys.stderr, flush=True
+        )
+        for s in shares:
+            c = crit[float(s)]
+            table.append(
+                {
+                    "track": raw.name,
+                    "roll_front_share": float(s),
+                    "preset": PRESET_SHARES.get(round(float(s), 2), ""),
+                    "critical_delay_s": c,
+                    "rms_offset_at_0_m": next(r for r in rows if _eq(r, 0.0, s))["rms_offset_m"],
+                    "lap_time_at_0_s": next(r for r in rows if _eq(r, 0.0, s))["lap_time_s"],
+                }
             )
-            crit = critical_delays(rows, delays, shares)
-            by_setup[setup] = (rows, crit)
-            all_rows += rows
-            print(
-                f"{raw.name}, {setup}: {len(rows)} laps in {time.time() - t0:.0f} s",
-                file=sys.stderr,
-                flush=True,
-            )
-            for s in shares:
-                c = crit[float(s)]
-                table.append(
-                    {
-                        "track": raw.name,
-                        "setup": setup,
-                        "roll_front_share": float(s),
-                        "critical_delay_s": c,
-                        "rms_offset_at_0_m": next(r for r in rows if _eq(r, 0.0, s))[
-                            "rms_offset_m"
-                        ],
-                    }
-                )
         fig = figure(raw.name, by_setup, delays, shares, args.driver)
         save_figure(fig, out / f"delay-map-{raw.name}.png")
         plt.close(fig)
@@ -174,15 +178,16 @@ def main():
         f"Critical reaction delay (grid step {step:.3g} s; '> {delays[-1]:g}': every delay "
         f"of the grid completes), driver {args.driver}:",
         "",
-        "| track | setup | roll front share | critical delay [s] | RMS offset at 0 s [m] |",
-        "|---|---|---|---|---|",
+        "| track | roll front share | preset | critical delay [s] | RMS offset at 0 s [m] "
+        "| lap at 0 s [s] |",
+        "|---|---|---|---|---|---|",
     ]
     for t in table:
         c = t["critical_delay_s"]
         lines.append(
-            f"| {t['track']} | {t['setup']} | {t['roll_front_share']:.3f} | "
+            f"| {t['track']} | {t['roll_front_share']:.3f} | {t['preset']} | "
             f"{f'> {delays[-1]:g}' if c is None else f'{c:.3f}'} | "
-            f"{t['rms_offset_at_0_m']:.3f} |"
+            f"{t['rms_offset_at_0_m']:.3f} | {t['lap_time_at_0_s']:.3f} |"
         )
     md = "\n".join(lines) + "\n"
     print(md)

@@ -76,23 +76,58 @@ def test_zero_delay_reproduces_the_laps_before_the_human_driver(car):
 
 @pytest.mark.slow
 def test_a_quarter_second_delay_worsens_tracking_on_the_thesis_course(car):
-    """Same car, same gains (the average profile's), same belief: only the delay differs."""
+    """Against the machine driver on the same car: with the machine's gains a 0.25 s delay
+    spins the car (the stiff loop loses its phase margin); with gains a delayed driver can
+    use (the average profile's, omega 1 rad/s) the lap completes, but the RMS offset is
+    several times the machine's and, at the same gains, the peak offset grows with the delay.
+    (The RMS offset at those low gains *falls* with the delay, 0.84 -> 0.72 m: the preview's
+    mean curvature anticipates a curve by about half the look-ahead and a delay re-times it;
+    docs/driver.md.)"""
     trk, _ = track_io.load_track("windsor_f463")
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
-    gains = drv.PROFILES["average"]["gains"]["heilmeier"]
-    lap = jax.jit(
-        jax.vmap(
-            lambda tau: simulate._simulate(
-                car,
-                drv.make_driver(car, reaction_delay_s=tau, **gains),
-                trk,
-                sp.SpeedProfileParams(),
-                cfg,
-                simulate.n_steps_for(trk, cfg, sp.SpeedProfileParams()),
-            )
-        )
-    )
-    res = lap(jnp.array([0.0, 0.25]))
-    assert bool(np.all(res.completed))
+    limits = sp.SpeedProfileParams()
+    n = simulate.n_steps_for(trk, cfg, limits)
+    slow = drv.PROFILES["average"]["gains"]["heilmeier"]
+    drivers = [
+        drv.make_driver(car, profile="machine"),
+        drv.make_driver(car, profile="machine", reaction_delay_s=0.25),
+        drv.make_driver(car, profile="machine", **slow),
+        drv.make_driver(car, profile="machine", reaction_delay_s=0.25, **slow),
+    ]
+    stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *drivers)
+    lap = jax.jit(jax.vmap(lambda d: simulate._simulate(car, d, trk, limits, cfg, n)))
+    res = lap(stacked)
+    ok = np.asarray(res.completed) & ~np.asarray(res.off_track) & ~np.asarray(res.spun)
     rms, peak = np.asarray(res.rms_offset), np.asarray(res.max_abs_offset)
-    assert rms[1] > 1.2 * rms[0] and peak[1] > peak[0]
+    assert ok[0] and not ok[1]  # the machine's loop with a 0.25 s delay: spins
+    assert ok[3] and rms[3] > 3.0 * rms[0] and peak[3] > 3.0 * peak[0]
+    assert peak[3] > peak[2]  # same gains: the delay's worst moment is worse
+
+
+def test_a_new_delay_does_not_recompile(car, stadium):
+    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=30.0)
+    f = jax.jit(simulate.lap_function(stadium, cfg, simulate.n_steps_for(stadium, cfg)))
+    for tau in (0.0, 0.1, 0.27):
+        jax.block_until_ready(f(car, drv.make_driver(car, reaction_delay_s=tau), LIMITS))
+    assert f._cache_size() == 1
+
+
+@pytest.mark.slow
+def test_population_study_runs_and_humans_cost_more(stadium):
+    """The setup-per-driver study at its smallest (one step each) on the stadium: every
+    profile finds a valid optimum, the brute-force grid and the cross costs are complete, and
+    on the base setup the novice's cost exceeds the machine's."""
+    from optimise import population
+
+    cfg = dataclasses.replace(population.STUDY_CONFIG, t_max=30.0)
+    r = population.run_study(
+        "stadium", steps=1, robust_steps=1, grid=3, track=stadium, config=cfg, progress=False
+    )
+    assert set(r["best"]) == set(drv.HUMAN_PROFILES)
+    assert all(b["valid"] for b in r["best"].values())
+    assert all(b["best_share"] is not None for b in r["brute_force"].values())
+    assert set(r["cross"]) == {*drv.HUMAN_PROFILES, "base", "robust"}
+    base = r["cross"]["base"]
+    assert base["novice"]["cost"] > base["machine"]["cost"]
+    text = population.summary_tables(r)
+    assert "robust" in text and "novice" in text

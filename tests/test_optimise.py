@@ -75,9 +75,16 @@ def test_apply_sets_every_parameter(car):
     assert (d2.xi, d2.omega, d2.kp) == (1.1, 2.5, 6.0)
     assert (l2.a_lat_max, l2.a_brake_max, l2.a_drive_max, l2.v_max) == (8.0, 6.0, 2.0, 30.0)
     assert S.current_values(c2, d2, l2) == pytest.approx(vals)
-    # a vehicle field rebuilds the internal model, keeping the skill (believed / true mass)
-    _, d3, _ = S.apply({"mass": 1500.0}, car, d, LIMITS)
-    assert float(d3.internal.mass) == pytest.approx(1.25 * 1500.0)
+    # the internal model is built from the car driven: a heavier car, the same relative
+    # belief (believed / true mass)
+    c3, d3, _ = S.apply({"mass": 1500.0}, car, d, LIMITS)
+    assert float(drv.internal_model(c3, d3.multipliers).mass) == pytest.approx(1.25 * 1500.0)
+    # the delay, the lag and the multipliers are sweep/optimiser leaves too
+    _, d4, _ = S.apply(
+        {"reaction_delay_s": 0.2, "steer_lag_s": 0.1, "multiplier_c_rear": 0.9}, car, d, LIMITS
+    )
+    assert (d4.reaction_delay_s, d4.steer_lag_s) == (0.2, 0.1)
+    assert (d4.multipliers.c_rear, d4.multipliers.mass) == (0.9, 1.25)
     with pytest.raises(ValueError, match="unknown parameter"):
         S.apply({"nope": 1.0}, car, d, LIMITS)
 
