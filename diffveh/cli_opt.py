@@ -374,6 +374,8 @@ def optimise_summary(res: dict) -> dict:
     out = {
         "track": res["track"],
         "vehicle": res["vehicle"],
+        "driver": res.get("driver", "machine"),
+        "law": res.get("law", "heilmeier"),
         "driver_skill": res["driver_skill"],
         "status": res["status"],
         "steps_done": res["state"]["step"],
@@ -389,7 +391,8 @@ def optimise_summary(res: dict) -> dict:
 
 def format_summary(s: dict) -> str:
     lines = [
-        f"{s['track']}, {s['vehicle']}, skill {s['driver_skill']:g}: {s['status']} after "
+        f"{s['track']}, {s['vehicle']}, driver {s['driver']} ({s['law']} law, skill "
+        f"{s['driver_skill']:g}): {s['status']} after "
         f"{s['steps_done']} steps"
     ]
     for key in ("initial", "best"):
