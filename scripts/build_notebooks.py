@@ -1266,7 +1266,7 @@ SUMMARIES = {
 """,
     "SUMMARY05": r"""
 * Full settings (four profiles, 15 Adam steps each in one batch, a 9-point grid, 12 robust
-  steps; 580 s on the 2-core machine). Every profile found a valid optimum, and each lowered
+  steps; 526 s on the 2-core machine). Every profile found a valid optimum, and each lowered
   its objective from the understeer preset's: machine 125.871 -> 125.224 s, expert 126.206 ->
   125.403, average 129.546 -> 126.243, novice 128.423 -> 126.354.
 * A machine can drive any roll split: every share of the range completes, and its objective
@@ -1281,9 +1281,9 @@ SUMMARIES = {
   driver's optima); the novice-optimal setup costs the machine 65 ms (0.05 %) and the expert
   100 ms. The robust setup (share 0.748, close to the novice's) costs the machine 24 ms, the
   expert 44 ms and the novice 105 ms over their own optima, and beats the average driver's own
-  optimum by 67 ms: the 15-step optimisations are not fully converged (every best point is
-  the last step), so their objectives would fall by a few more ms; the feasibility boundaries
-  do not depend on that.
+  optimum by 67 ms (the machine's setup beats the expert's own by 13 ms): the 15-step
+  optimisations are not fully converged (every best point is the last step), so their
+  objectives would fall by a few more ms; the feasibility boundaries do not depend on that.
 * This is the thesis's question answered beyond the thesis: with drivers that have a human's
   delay, lag and belief, the best setup does move with the driver, from "anything" for the
   machine to "clearly understeering" for the novice, and a setup for everyone is set by its
