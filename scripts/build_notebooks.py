@@ -1060,7 +1060,7 @@ delay, lag and belief are what it *is*, not what it chooses.
    with its own optimal gains (one batched lap of the whole population per step);
 4. **cross costs**: every driver on every driver's optimal setup.
 
-The small settings (`DIFFVEH_NB_SMALL=1`, what CI runs) use two profiles and two steps; the
+The small settings (`DIFFVEH_NB_SMALL=1`, what CI runs) use two profiles and one step; the
 committed outputs are the full settings (`DIFFVEH_NB_SMALL=0`: four profiles, 15 + 12 steps,
 a 9-point grid), the same as `python scripts/profile_setup_study.py --out DIR`.
 """),
@@ -1105,7 +1105,7 @@ display(Markdown(markdown_table(rows)))
 """),
     code("""
 if SMALL:
-    settings = dict(profiles=("machine", "novice"), steps=2, robust_steps=2, grid=3)
+    settings = dict(profiles=("machine", "novice"), steps=1, robust_steps=1, grid=3)
 else:
     settings = dict(profiles=drv.HUMAN_PROFILES, steps=15, robust_steps=12, grid=9)
 t0 = time.perf_counter()

@@ -212,30 +212,35 @@ def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
     limits = sp.SpeedProfileParams()
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
     t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
-    for preset, profile in (
+    who = (
         ("default", "machine"),
         ("understeer", "machine"),
         ("understeer", "expert"),
         ("oversteer", "machine"),
-    ):
-        car = presets.get_preset(preset)
-        res = simulate.simulate_lap(car, drv.make_driver(car, profile=profile), trk, limits, cfg)
-        who = (preset, profile)
-        assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun), who
-        assert float(res.lap_time) >= t_profile, who
+    )
+    cars = [presets.get_preset(preset) for preset, _ in who]
+    drivers = [drv.make_driver(c, profile=p) for c, (_, p) in zip(cars, who, strict=True)]
+    stack = lambda xs: jax.tree_util.tree_map(lambda *a: jnp.stack(a), *xs)  # noqa: E731
+    n = simulate.n_steps_for(trk, cfg, limits)
+    # the four laps as one batch (one compilation per circuit)
+    res = jax.jit(jax.vmap(lambda c, d: simulate._simulate(c, d, trk, limits, cfg, n)))(
+        stack(cars), stack(drivers)
+    )
+    for i, w in enumerate(who):
+        ok = bool(res.completed[i]) and not bool(res.off_track[i]) and not bool(res.spun[i])
+        assert ok, w
+        assert float(res.lap_time[i]) >= t_profile, w
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("setup", ["understeer", "oversteer"])
 def test_thesis_presets_and_multipliers_stay_on_track(setup):
-    """The thesis's cases: its law (eq. 3.10) and multipliers, with the law's tuned gains;
-    and with Heilmeier's form at the same multipliers."""
+    """The thesis's cases: its law (eq. 3.10) and multipliers, with the law's tuned gains
+    (Heilmeier's form at the same multipliers: notebook 03, executed in CI)."""
     trk, _ = track_io.load_track("windsor_f463")
     car = presets.get_preset(setup)
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
     for profile in ("thesis-1.0", "thesis-1.25", "thesis-1.5"):
-        for law in ("thesis", "heilmeier"):
-            d = drv.make_driver(car, profile=profile, law=law)
-            res = simulate.simulate_lap(car, d, trk, config=cfg)
-            ok = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
-            assert ok, (setup, profile, law)
+        res = simulate.simulate_lap(car, drv.make_driver(car, profile=profile), trk, config=cfg)
+        ok = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+        assert ok, (setup, profile)
