@@ -114,19 +114,27 @@ def test_a_new_delay_does_not_recompile(car, stadium):
 
 @pytest.mark.slow
 def test_population_study_runs_and_humans_cost_more(stadium):
-    """The setup-per-driver study at its smallest (one step each) on the stadium: every
-    profile finds a valid optimum, the brute-force grid and the cross costs are complete, and
-    on the base setup the novice's cost exceeds the machine's."""
+    """The setup-per-driver study at its smallest (two profiles, one step each) on the
+    stadium: every profile finds a valid optimum, the brute-force grid and the cross costs are
+    complete, and on the base setup the novice's cost exceeds the machine's."""
     from optimise import population
 
     cfg = dataclasses.replace(population.STUDY_CONFIG, t_max=30.0)
+    profiles = ("machine", "novice")  # the extremes (all four: notebook 05, docs/driver.md)
     r = population.run_study(
-        "stadium", steps=1, robust_steps=1, grid=3, track=stadium, config=cfg, progress=False
+        "stadium",
+        profiles=profiles,
+        steps=1,
+        robust_steps=1,
+        grid=3,
+        track=stadium,
+        config=cfg,
+        progress=False,
     )
-    assert set(r["best"]) == set(drv.HUMAN_PROFILES)
+    assert set(r["best"]) == set(profiles)
     assert all(b["valid"] for b in r["best"].values())
     assert all(b["best_share"] is not None for b in r["brute_force"].values())
-    assert set(r["cross"]) == {*drv.HUMAN_PROFILES, "base", "robust"}
+    assert set(r["cross"]) == {*profiles, "base", "robust"}
     base = r["cross"]["base"]
     assert base["novice"]["cost"] > base["machine"]["cost"]
     text = population.summary_tables(r)
