@@ -277,9 +277,9 @@ class Preview:
     distance: jax.Array
 
 
-def multipliers_of(skill=None, multipliers: dict | None = None) -> ModelMultipliers:
-    """:class:`ModelMultipliers` from a ``{key: value}`` dict and a mass multiplier ``skill``
-    (which wins when given); ``ValueError`` naming an unknown key."""
+def multipliers_of(multipliers: dict | None = None) -> ModelMultipliers:
+    """:class:`ModelMultipliers` from a ``{key: value}`` dict (missing keys 1.0);
+    ``ValueError`` naming an unknown key."""
     mult = dict(multipliers or {})
     unknown = set(mult) - set(MULTIPLIER_KEYS)
     if unknown:
@@ -287,8 +287,6 @@ def multipliers_of(skill=None, multipliers: dict | None = None) -> ModelMultipli
             f"internal model multipliers: unknown key(s) {sorted(unknown)}; expected "
             + ", ".join(MULTIPLIER_KEYS)
         )
-    if skill is not None:
-        mult["mass"] = skill
     return ModelMultipliers(**mult)
 
 
@@ -308,7 +306,7 @@ def internal_model(vehicle, multipliers=1.0) -> InternalModel:
         >>> im = internal_model(default_car(), {"mass": 1.25})
     """
     if isinstance(multipliers, dict):
-        multipliers = multipliers_of(None, multipliers)
+        multipliers = multipliers_of(multipliers)
     elif not isinstance(multipliers, ModelMultipliers):
         multipliers = ModelMultipliers(mass=multipliers)
     m = multipliers
@@ -359,8 +357,8 @@ def make_driver(
         >>> drv = make_driver(default_car(), skill=1.5, kp=3.0)
     """
     prof = profile_settings(profile) if profile is not None else {"multipliers": {}, "gains": {}}
-    law = law if law is not None else prof.pop("law", DEFAULT_LAW)
-    prof.pop("law", None)
+    profile_law = prof.pop("law", DEFAULT_LAW)
+    law = profile_law if law is None else law
     if law not in LAWS:
         raise ValueError(f"driver law {law!r}: expected one of {', '.join(LAWS)}")
     values = {
@@ -382,7 +380,7 @@ def make_driver(
     if skill is not None:
         mult["mass"] = skill
     mult.update(multipliers or {})
-    return DriverParams(multipliers=multipliers_of(None, mult), law=law, **values)
+    return DriverParams(multipliers=multipliers_of(mult), law=law, **values)
 
 
 def validate(driver: DriverParams, where: str = "driver") -> DriverParams:

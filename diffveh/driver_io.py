@@ -32,6 +32,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -170,8 +171,6 @@ def get_driver(spec: str | os.PathLike, car, law: str | None = None, skill=None)
             )
         d = load_driver_toml(path, car, law)
         if skill is not None:
-            import dataclasses
-
             d = dataclasses.replace(
                 d, multipliers=dataclasses.replace(d.multipliers, mass=float(skill))
             )

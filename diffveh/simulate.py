@@ -299,12 +299,12 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
     length = track.length
     dt = config.dt
     # Start in the steady turn the driver aims for (its previewed curvature at s = 0).
-    kappa0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0]).kappa_target
-    state0 = initial_state(vehicle_params, track, v_ref[0], kappa0)
+    pv0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0])
+    state0 = initial_state(vehicle_params, track, v_ref[0], pv0.kappa_target)
     # the driver's internal model of this car (fixed over the lap)
     model = drv.internal_model(vehicle_params, driver.multipliers)
-    # ... who has been steering its present command for as long as it remembers
-    pv0 = drv.preview(driver, track, v_ref, state0.s, state0.car.u)
+    # ... who has been steering its present command for as long as it remembers (the start
+    # state is at s = 0 and speed v_ref[0], where pv0 was read)
     command0 = drv.lateral_control(
         driver, model, state0.n, state0.dpsi, state0.car.u, state0.car.r, pv0.kappa_target
     )
@@ -361,8 +361,9 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
             vehicle_params, driver, model, track, v_ref, st, c["memory"], config
         )
         finite = _all_finite(nxt)
-        nxt = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), nxt, st)
-        memory = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), memory, c["memory"])
+        nxt, memory = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(finite, a, b), (nxt, memory), (st, c["memory"])
+        )
         tp = interpolate(track, st.s)
         excess = jnp.maximum(st.n - tp.w_left, -st.n - tp.w_right)
         off_now = excess > 0

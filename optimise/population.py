@@ -70,9 +70,10 @@ def _say(msg: str, progress: bool) -> None:
         print(msg, file=sys.stderr, flush=True)
 
 
-def _valid(aux, i=None) -> np.ndarray:
-    get = (lambda k: np.asarray(aux[k])) if i is None else (lambda k: np.asarray(aux[k])[i])
-    return get("completed") & ~get("off_track") & ~get("spun") & ~get("non_finite")
+def _valid(aux) -> np.ndarray:
+    """Which laps of a batch are valid: completed, on track, not spun, finite."""
+    a = {k: np.asarray(aux[k]) for k in ("completed", "off_track", "spun", "non_finite")}
+    return a["completed"] & ~a["off_track"] & ~a["spun"] & ~a["non_finite"]
 
 
 def _adam_loop(evaluate, z, steps, lr, lr_final, record):

@@ -182,6 +182,16 @@ def check_value(name: str, value: float, box: tuple[float, float], flag: str = "
     return v
 
 
+def multiplier_key(name: str) -> str | None:
+    """The internal-model multiplier a sweep/optimiser name sets (``"multiplier_mass"`` ->
+    ``"mass"``), or None."""
+    if name.startswith(MULTIPLIER_PREFIX) and name[len(MULTIPLIER_PREFIX) :] in (
+        drv.MULTIPLIER_KEYS
+    ):
+        return name[len(MULTIPLIER_PREFIX) :]
+    return None
+
+
 def current_values(
     car: vehicle.VehicleParams,
     driver: drv.DriverParams,
@@ -195,8 +205,8 @@ def current_values(
             out[n] = float(vehicle.roll_front_share(car))
         elif n == "weight_front_share":
             out[n] = float(vehicle.weight_front_share(car))
-        elif n.startswith(MULTIPLIER_PREFIX):
-            out[n] = float(getattr(driver.multipliers, n[len(MULTIPLIER_PREFIX) :]))
+        elif multiplier_key(n) is not None:
+            out[n] = float(getattr(driver.multipliers, multiplier_key(n)))
         elif hasattr(driver, n) and n not in ("multipliers", "law"):
             out[n] = float(getattr(driver, n))
         elif hasattr(limits, n):
@@ -238,10 +248,8 @@ def apply(
             continue
         if name in veh_fields:
             car_updates[name] = val
-        elif name.startswith(MULTIPLIER_PREFIX) and name[len(MULTIPLIER_PREFIX) :] in (
-            drv.MULTIPLIER_KEYS
-        ):
-            mult_updates[name[len(MULTIPLIER_PREFIX) :]] = val
+        elif multiplier_key(name) is not None:
+            mult_updates[multiplier_key(name)] = val
         elif name in DRIVER_NAMES or name in drv.BOUNDS:
             drv_updates[name] = val
         elif name in LIMIT_NAMES or name in sp.BOUNDS:
