@@ -115,7 +115,10 @@ def load_driver(args, car):
 
     if args.driver_skill is not None and not args.driver_skill > 0:
         raise UserError(f"--driver-skill {args.driver_skill}: expected a positive multiplier")
-    return driver_io.get_driver(args.driver, car, law=args.law, skill=args.driver_skill)
+    from diffveh.cli_opt import apply_driver_options
+
+    driver = driver_io.get_driver(args.driver, car, law=args.law, skill=args.driver_skill)
+    return apply_driver_options(args, driver)
 
 
 def driver_summary(args, drv) -> dict:
@@ -126,6 +129,7 @@ def driver_summary(args, drv) -> dict:
         "driver_skill": float(drv.multipliers.mass),
         "reaction_delay_s": float(drv.reaction_delay_s),
         "steer_lag_s": float(drv.steer_lag_s),
+        "speed_law": drv.speed_law,
     }
 
 
@@ -140,7 +144,7 @@ def cmd_lap(args) -> int:
     from diffveh.output import save_figure, write_new_json, write_new_text
 
     car = load_car(args)
-    drv = load_driver(args, car)
+    drv, on_envelope = load_driver(args, car)
     limits = _speed_limits(args)
     if not (args.dt > 0 and args.dt <= 0.01):
         raise UserError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
@@ -152,8 +156,13 @@ def cmd_lap(args) -> int:
         vehicle=vehicle.VehicleConfig(n_jacking_iter=args.jacking_iterations),
     )
     track, raw = track_io.load_track(args.track)
-    n_steps = simulate.n_steps_for(track, cfg, limits)
-    v_ref = sp.speed_profile(track, limits)
+    if on_envelope:
+        from diffveh import envelope
+
+        _progress(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)...")
+        limits = envelope.cached_envelope(car)
+    n_steps = simulate.n_steps_for(track, cfg, limits, drv.aggression)
+    v_ref = simulate.reference_speed(track, limits, drv)
     _progress(
         f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of {args.dt * 1e3:g} ms "
         f"({args.method}); compiling..."
@@ -172,6 +181,8 @@ def cmd_lap(args) -> int:
         "vehicle": str(args.vehicle),
         **driver_summary(args, drv),
         "roll_front_share": round(float(vehicle_share(car)), 4),
+        "speed_profile": "envelope" if on_envelope else "fixed limits",
+        **({"aggression": float(drv.aggression)} if on_envelope else {}),
         **report.lap_summary(res),
         "profile_lap_time_s": round(float(sp.profile_lap_time(track, v_ref)), 4),
         "dt_s": args.dt,
@@ -266,9 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _extra_commands():
     """Sub-command modules that register themselves (``register(subparsers)``)."""
-    from diffveh import cli_manoeuvre, cli_opt, cli_steady
+    from diffveh import cli_envelope, cli_manoeuvre, cli_opt, cli_steady
 
-    return [cli_steady.register, cli_opt.register, cli_manoeuvre.register]
+    return [cli_steady.register, cli_envelope.register, cli_opt.register, cli_manoeuvre.register]
 
 
 def main(argv=None) -> int:

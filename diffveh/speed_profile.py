@@ -25,6 +25,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
+from diffveh import envelope
 from diffveh.safe import smooth_abs, smooth_max, smooth_min
 from diffveh.track import Track
 
@@ -128,6 +129,83 @@ def speed_profile(track: Track, params: SpeedProfileParams = SpeedProfileParams(
     kap_prev = jnp.roll(kap2, 1)
     _, v_drive = jax.lax.scan(drive_step, vb2[0], (vb2, kap_prev))
     return v_drive[m:]  # second lap: every acceleration zone has been seen from its start
+
+
+#: Fixed-point passes of the envelope's lateral-limit speed ``v^2 |kappa| = A a_y,max(v)``.
+LATERAL_PASSES = 6
+
+
+def envelope_lateral_limit(track: Track, env, aggression=1.0):
+    """(M,) [m/s] the speed at which each point's curvature takes ``aggression`` times the
+    car's lateral limit, ``v^2 |kappa| = A a_y,max(v)`` (a few fixed-point passes: the limit
+    falls slowly with speed, through drag and the drive force holding the speed)."""
+    kappa_abs = smooth_abs(track.curvature, EPS_KAPPA)
+    v = jnp.sqrt(aggression * env.max_lateral[0] / kappa_abs)
+    for _ in range(LATERAL_PASSES):
+        v = jnp.sqrt(aggression * envelope.max_lateral_at(env, v) / kappa_abs)
+    return v
+
+
+def envelope_profile(track: Track, env, aggression=1.0):
+    """Quasi-steady-state (QSS) speed profile of a car on a track, from its g-g-v envelope.
+
+    The same three passes as :func:`speed_profile` with the car's own limits
+    (:mod:`diffveh.envelope`): the lateral-limit speed at each point
+    (:func:`envelope_lateral_limit`), a backward pass with the braking limit and a forward
+    pass with the drive limit, both at the local speed and at the lateral acceleration
+    ``v^2 |kappa|`` already used there (the combined boundary). Drive and braking are
+    bounded by power, gearing, grip and drag, so the top speed is the car's (where drag
+    takes all the drive force); there is no speed cap. ``aggression`` scales every limit
+    (lateral, drive and braking): the fraction of the envelope the driver uses.
+
+    Args:
+        track: a processed :class:`diffveh.track.Track`.
+        env: the car's :class:`~diffveh.envelope.Envelope`.
+        aggression: () or (M,) [-] fraction of the envelope used, in (0, 1.1]; an array
+            gives one per track sample (an aggression that changes along the lap).
+
+    Returns:
+        (M,) [m/s] reference speed at ``track.s`` (periodic, differentiable in the envelope
+        and the aggression).
+
+    Example:
+        >>> from diffveh import envelope
+        >>> v = envelope_profile(track, envelope.cached_envelope(car), 0.9)
+    """
+    ds = track.ds
+    kappa_abs = smooth_abs(track.curvature, EPS_KAPPA)
+    agg = jnp.broadcast_to(jnp.asarray(aggression, dtype=kappa_abs.dtype), kappa_abs.shape)
+    v_cap = envelope_lateral_limit(track, env, agg)
+    m = v_cap.shape[0]
+    cap2 = jnp.concatenate([v_cap, v_cap])
+    kap2 = jnp.concatenate([kappa_abs, kappa_abs])
+    agg2 = jnp.concatenate([agg, agg])
+    floor = (0.5 * EPS_V) ** 2
+
+    def reach(v, a):
+        """Speed after ds at acceleration a (never below a crawl, for the square root)."""
+        return jnp.sqrt(smooth_max(v * v + 2.0 * ds * a, floor, floor))
+
+    def brake_step(v_next, xs):
+        cap, kap_next, a_next = xs
+        a = a_next * envelope.brake_at(env, v_next, v_next * v_next * kap_next / a_next)
+        v = smooth_min(cap, reach(v_next, a), EPS_V)
+        return v, v
+
+    # xs[i] = (cap_i, |kappa|_{i+1}, A_{i+1}): the step from i + 1 back to i
+    xs = (cap2, jnp.roll(kap2, -1), jnp.roll(agg2, -1))
+    _, v_brake = jax.lax.scan(brake_step, cap2[-1], xs, reverse=True)
+    vb2 = jnp.concatenate([v_brake[:m], v_brake[:m]])
+
+    def drive_step(v_prev, xs):
+        cap, kap_prev, a_prev = xs
+        a = a_prev * envelope.drive_at(env, v_prev, v_prev * v_prev * kap_prev / a_prev)
+        v = smooth_min(cap, reach(v_prev, a), EPS_V)
+        return v, v
+
+    xs = (vb2, jnp.roll(kap2, 1), jnp.roll(agg2, 1))
+    _, v_drive = jax.lax.scan(drive_step, vb2[0], xs)
+    return v_drive[m:]
 
 
 def profile_lap_time(track: Track, v):
