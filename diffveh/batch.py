@@ -40,7 +40,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 
-from diffveh import devices, report, simulate, vehicle
+from diffveh import devices, envelope, report, simulate, vehicle
 from diffveh import driver as drv
 from diffveh import speed_profile as sp
 from diffveh.track import Track
@@ -158,13 +158,18 @@ def point_params(names, v, skill, car, driver, limits):
     return _space().apply(values, car, driver, limits, skill=skill)
 
 
-def batched_lap_function(track: Track, config: simulate.SimConfig, n_steps: int, names):
+def batched_lap_function(
+    track: Track, config: simulate.SimConfig, n_steps: int, names, envelope_config=None
+):
     """The batch-axis function: ``f(car, driver, limits, values, skills) -> (res, extra)``.
 
     ``values`` (B, P) (columns in the order of ``names``) and ``skills`` (B,) carry the batch
     axis; ``car``, ``driver``, ``limits`` are the shared base parameters. ``res`` is the
     batched :class:`~diffveh.simulate.LapResult`, ``extra`` a dict of (B,) arrays:
     ``roll_front_share`` and ``profile_lap_time`` (reference-profile lap time) per point.
+    With ``envelope_config`` (an :class:`~diffveh.envelope.EnvelopeConfig`) each point drives
+    on the QSS profile of *its own* car's envelope (computed inside the batch, so a setup
+    with more grip gets a faster target) and ``limits`` is not used.
     Pure (not jitted): jit it, or shard the batch axis.
     """
     names = tuple(names)
@@ -172,10 +177,12 @@ def batched_lap_function(track: Track, config: simulate.SimConfig, n_steps: int,
 
     def one(v, skill, car, driver, limits):
         c, d, lim = point_params(names, v, skill, car, driver, limits)
+        if envelope_config is not None:
+            lim = envelope.envelope(c, envelope_config)
         res = lap(c, d, lim)
         extra = {
             "roll_front_share": vehicle.roll_front_share(c),
-            "profile_lap_time": sp.profile_lap_time(track, sp.speed_profile(track, lim)),
+            "profile_lap_time": sp.profile_lap_time(track, simulate.reference_speed(track, lim, d)),
         }
         return res, extra
 
@@ -204,14 +211,24 @@ def batched_laps(
     n_steps: int | None = None,
     progress: bool = False,
     mesh=None,
+    envelope_config=None,
 ):
     """Run a flattened grid as one jitted batch; returns (LapResult, extra, timing dict).
+
+    ``envelope_config``: drive each point on its own car's QSS profile
+    (:func:`batched_lap_function`).
 
     The batch axis is sharded over ``mesh`` (all devices by default, :mod:`diffveh.devices`):
     each device runs its slice of the batch; results equal the one-device ones.
     """
     values = np.asarray(values, dtype=float).reshape(len(skills), len(names))
-    if n_steps is None:
+    if n_steps is None and envelope_config is not None:
+        low = driver.aggression
+        if "aggression" in names:
+            low = float(np.min(values[:, list(names).index("aggression")]))
+        base_env = envelope.cached_envelope(car, envelope_config)
+        n_steps = simulate.n_steps_for(track, config, base_env, low)
+    elif n_steps is None:
         n_steps = simulate.n_steps_for(track, config, slowest_limits(limits, names, values))
     mesh = devices.batch_mesh() if mesh is None else mesh
     n_dev = mesh.devices.size
@@ -222,7 +239,7 @@ def batched_laps(
     replicated = NamedSharding(mesh, PartitionSpec())
     split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
     f = jax.jit(
-        batched_lap_function(track, config, n_steps, names),
+        batched_lap_function(track, config, n_steps, names, envelope_config),
         in_shardings=(replicated, replicated, replicated, split, split),
         out_shardings=split,
     )
@@ -263,6 +280,7 @@ def sweep(
     progress: bool = False,
     return_result: bool = False,
     mesh=None,
+    envelope_config=None,
 ):
     """Laps over a (parameters x skills) grid, as one batched computation.
 
@@ -282,6 +300,9 @@ def sweep(
         return_result: also return the batched LapResult.
         mesh: device mesh of the batch axis (all devices by default, see
             :mod:`diffveh.devices`).
+        envelope_config: drive every point on the QSS profile of its own car's envelope
+            (an :class:`~diffveh.envelope.EnvelopeConfig`) at the driver's aggression,
+            instead of the fixed ``limits``.
 
     Returns:
         One dict per grid point, in batch order: ``index``, the swept values, then the keys
@@ -299,8 +320,26 @@ def sweep(
         driver = dataclasses.replace(driver, **gains)
     driver = drv.validate(driver, where="base driver")
     names, values, sk = grid_points(grid, skills)
+    if envelope_config is not None:
+        fixed = [n for n in names if n in sp.BOUNDS]
+        if fixed:
+            raise ValueError(
+                f"sweep: {', '.join(fixed)} set the fixed-limit profile, which the envelope "
+                "profile does not use (sweep aggression or the car instead)"
+            )
     res, extra, timing = batched_laps(
-        track, vehicle_params, driver, limits, names, values, sk, config, n_steps, progress, mesh
+        track,
+        vehicle_params,
+        driver,
+        limits,
+        names,
+        values,
+        sk,
+        config,
+        n_steps,
+        progress,
+        mesh,
+        envelope_config,
     )
     rows = []
     share = np.asarray(extra["roll_front_share"])

@@ -75,6 +75,55 @@ def add_driver_args(p, defaults: bool = True) -> None:
         choices=drv.LAWS,
         help=f"lateral law (default: the driver's, else {drv.DEFAULT_LAW})",
     )
+    p.add_argument(
+        "--aggression",
+        nargs="?",
+        const="profile",
+        default=None,
+        metavar="A",
+        help="drive on the car's own QSS speed profile (its g-g-v envelope) at the fraction A "
+        "of it (0.3-1.1; the flag alone: the driver profile's own); without the flag the "
+        "fixed-limit profile of --a-lat-max etc.",
+    )
+    p.add_argument(
+        "--speed-law",
+        default=None,
+        choices=drv.SPEED_LAWS,
+        help="speed law (default: the driver's; feedforward with --aggression)",
+    )
+
+
+def aggression_value(text) -> float:
+    """The number of ``--aggression`` (``ValueError`` naming the flag and the range)."""
+    from diffveh import driver as drv
+
+    lo, hi = drv.BOUNDS["aggression"]
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not lo <= value <= hi:
+        raise ValueError(
+            f"--aggression {text}: expected a fraction of the envelope in [{lo}, {hi}]"
+        )
+    return value
+
+
+def apply_driver_options(args, driver):
+    """The driver with ``--aggression`` and ``--speed-law`` applied; also whether the lap
+    drives on the envelope profile (``--aggression`` given)."""
+    import dataclasses
+
+    on_envelope = getattr(args, "aggression", None) is not None
+    changes = {}
+    if on_envelope and args.aggression != "profile":
+        changes["aggression"] = aggression_value(args.aggression)
+    speed_law = getattr(args, "speed_law", None)
+    if speed_law is None and on_envelope:
+        speed_law = "feedforward"
+    if speed_law is not None:
+        changes["speed_law"] = speed_law
+    return (dataclasses.replace(driver, **changes) if changes else driver), on_envelope
 
 
 def register(subparsers) -> None:
@@ -171,6 +220,7 @@ def register(subparsers) -> None:
 # ------------------------------------------------------------------------------ sweep
 def run_sweep(args) -> int:
     from diffveh import batch, driver_io, params_io, track_io
+    from diffveh.envelope import EnvelopeConfig
     from diffveh.output import save_figure
     from diffveh.simulate import SimConfig
 
@@ -188,6 +238,7 @@ def run_sweep(args) -> int:
         raise ValueError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
     car = params_io.get_vehicle(args.vehicle)
     base_driver = driver_io.get_driver(args.driver, car, law=args.law)
+    base_driver, on_envelope = apply_driver_options(args, base_driver)
     skills = batch.parse_skills(
         args.driver_skill
         if args.driver_skill is not None
@@ -208,6 +259,7 @@ def run_sweep(args) -> int:
         track_name=raw.name,
         vehicle_name=str(args.vehicle),
         progress=True,
+        envelope_config=EnvelopeConfig() if on_envelope else None,
     )
     names = list(grid)
     plot_file = None
@@ -241,6 +293,23 @@ def run_sweep(args) -> int:
 
 
 # ------------------------------------------------------------------------------ optimise
+def _envelope_gains(args) -> dict:
+    """``--aggression`` / ``--speed-law`` of ``optimise`` as base driver settings (an
+    ``aggression`` in them makes the run drive on the car's own QSS profile)."""
+    from diffveh import driver as drv
+
+    gains = {} if args.speed_law is None else {"speed_law": args.speed_law}
+    if args.aggression is None:
+        return gains
+    if args.aggression == "profile":
+        value = float(drv.profile_settings(args.driver or "machine").get("aggression", 1.0))
+    else:
+        value = aggression_value(args.aggression)
+    gains["aggression"] = value
+    gains.setdefault("speed_law", "feedforward")
+    return gains
+
+
 def _resolve_optimise_args(args):
     """(track, vehicle, names, skill, lr, grad_mode, limits, gains, resume data, path)."""
     from diffveh import speed_profile as sp
@@ -278,6 +347,9 @@ def _resolve_optimise_args(args):
         if not args.track:
             raise ValueError("--track: required (unless continuing a run with --resume)")
         limits = sp.validate(sp.SpeedProfileParams(**given_limits), where="command line")
+        gains = _envelope_gains(args)
+        if gains and names is None:  # the fixed-limit profile's a_lat_max has no meaning
+            names = tuple(n for n in DEFAULT_NAMES if n not in sp.BOUNDS)
         return {
             "track": args.track,
             "vehicle": args.vehicle or "default",
@@ -288,7 +360,7 @@ def _resolve_optimise_args(args):
             "lr": 0.1 if args.lr is None else args.lr,
             "grad_mode": args.grad_mode or "forward",
             "limits": limits,
-            "gains": {},
+            "gains": gains,
             "resume": None,
             "resume_path": None,
         }

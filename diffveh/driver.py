@@ -75,7 +75,8 @@ import jax
 import jax.numpy as jnp
 
 from diffveh import bicycle
-from diffveh.safe import smooth_max
+from diffveh.powertrain import smoothstep
+from diffveh.safe import smooth_clip, smooth_max
 from diffveh.track import Track, interpolate, periodic_interp
 
 #: Preview fractions of the look-ahead distance (thesis Fig. 4.6).
@@ -84,6 +85,12 @@ PREVIEW_FRACTIONS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)
 LAWS = ("thesis", "heilmeier", "eom")
 #: The law of :func:`make_driver` when none is named (docs/driver.md says why).
 DEFAULT_LAW = "heilmeier"
+#: Speed laws: ``"preview"`` (thesis eq. 3.11, ``tanh(k_u e^3)`` on the smooth minimum of the
+#: previewed reference speeds) and ``"feedforward"`` (the profile's own acceleration turned
+#: into pedal through the car's drive and brake force, plus a proportional speed loop:
+#: :func:`feedforward_pedal`).
+SPEED_LAWS = ("preview", "feedforward")
+DEFAULT_SPEED_LAW = "preview"
 #: [rad/rad], [rad/m] the Windsor simulator's heading and offset gains (law ``"eom"``).
 EOM_HEADING_GAIN = 1.1
 EOM_OFFSET_GAIN = 0.1
@@ -172,8 +179,17 @@ class DriverParams:
         max_steer: () [rad] road-wheel steering limit (smooth).
         reaction_delay_s: () [s] pure delay of the steering command (0 = none).
         steer_lag_s: () [s] time constant of the first-order steering lag (0 = none).
+        aggression: () [-] fraction of the car's g-g-v envelope the driver's reference speed
+            uses (:func:`diffveh.speed_profile.envelope_profile`; 1 = the car's limit). Only
+            the envelope profile reads it; the fixed-limit profile ignores it.
+        speed_kp: () [1/s] feedforward speed law: acceleration asked per m/s of speed error.
+        speed_lead_s: () [s] feedforward speed law: the reference is read ``u * speed_lead_s``
+            ahead of the car (to cover the delay from pedal to tyre force).
+        slip_limit: () [-] feedforward speed law: normalised combined slip at which the slip
+            control starts to take pedal away (:func:`slip_control`).
         multipliers: the :class:`ModelMultipliers` of the driver's internal model.
         law: static; one of :data:`LAWS`.
+        speed_law: static; one of :data:`SPEED_LAWS`.
     """
 
     xi: float
@@ -185,12 +201,21 @@ class DriverParams:
     max_steer: float
     reaction_delay_s: float
     steer_lag_s: float
+    aggression: float
+    speed_kp: float
+    speed_lead_s: float
+    slip_limit: float
     multipliers: ModelMultipliers
     law: str = dataclasses.field(default=DEFAULT_LAW, metadata={"static": True})
+    speed_law: str = dataclasses.field(default=DEFAULT_SPEED_LAW, metadata={"static": True})
 
     def __post_init__(self):
         if self.law not in LAWS:
             raise ValueError(f"driver law {self.law!r}: expected one of {', '.join(LAWS)}")
+        if self.speed_law not in SPEED_LAWS:
+            raise ValueError(
+                f"driver speed law {self.speed_law!r}: expected one of {', '.join(SPEED_LAWS)}"
+            )
 
 
 @jax.tree_util.register_dataclass
@@ -218,6 +243,10 @@ BOUNDS = {
     "preview_time": (0.0, 3.0),
     "reaction_delay_s": (0.0, MAX_REACTION_DELAY_S),
     "steer_lag_s": (0.0, 0.3),
+    "aggression": (0.3, 1.1),
+    "speed_kp": (0.0, 20.0),
+    "speed_lead_s": (0.0, 1.0),
+    "slip_limit": (0.3, 3.0),
 }
 #: Range of every internal-model multiplier.
 MULTIPLIER_BOUNDS = (0.25, 4.0)
@@ -236,20 +265,24 @@ DEFAULT_GAINS = {
 #: a law without an entry keeps :data:`DEFAULT_GAINS`).
 PROFILES = {
     "machine": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0},
+    "limit": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0, "speed_law": "feedforward"},
     "expert": {
         "reaction_delay_s": 0.10,
         "steer_lag_s": 0.05,
+        "aggression": 0.95,
         "gains": {"heilmeier": {"xi": 0.6, "omega": 3.0, "kp": 2.0}},
     },
     "average": {
         "reaction_delay_s": 0.20,
         "steer_lag_s": 0.10,
+        "aggression": 0.85,
         "multipliers": {"mass": 1.25},
         "gains": {"heilmeier": {"xi": 0.8, "omega": 1.0, "kp": 1.0}},
     },
     "novice": {
         "reaction_delay_s": 0.30,
         "steer_lag_s": 0.15,
+        "aggression": 0.75,
         "multipliers": {"mass": 1.5},
         "gains": {"heilmeier": {"xi": 0.8, "omega": 1.0, "kp": 2.0}},
     },
@@ -339,6 +372,7 @@ def make_driver(
     *,
     law: str | None = None,
     profile: str | None = None,
+    speed_law: str | None = None,
     **gains,
 ) -> DriverParams:
     """A driver for ``vehicle``: law defaults, then the profile, then the arguments.
@@ -349,6 +383,8 @@ def make_driver(
         multipliers: other internal-model multipliers (:data:`MULTIPLIER_KEYS`).
         law: one of :data:`LAWS` (default: the profile's, else :data:`DEFAULT_LAW`).
         profile: one of :data:`PROFILES`.
+        speed_law: one of :data:`SPEED_LAWS` (default: the profile's, else
+            :data:`DEFAULT_SPEED_LAW`).
         **gains: any scalar leaf of :class:`DriverParams` (``xi``, ``reaction_delay_s``, ...).
 
     Example:
@@ -358,6 +394,10 @@ def make_driver(
     """
     prof = profile_settings(profile) if profile is not None else {"multipliers": {}, "gains": {}}
     profile_law = prof.pop("law", DEFAULT_LAW)
+    profile_speed_law = prof.pop("speed_law", DEFAULT_SPEED_LAW)
+    speed_law = profile_speed_law if speed_law is None else speed_law
+    if speed_law not in SPEED_LAWS:
+        raise ValueError(f"driver speed law {speed_law!r}: expected one of {', '.join(SPEED_LAWS)}")
     law = profile_law if law is None else law
     if law not in LAWS:
         raise ValueError(f"driver law {law!r}: expected one of {', '.join(LAWS)}")
@@ -369,6 +409,10 @@ def make_driver(
         "max_steer": vehicle.steering.max_steer,
         "reaction_delay_s": 0.0,
         "steer_lag_s": EOM_STEER_LAG_S if law == "eom" else 0.0,
+        "aggression": 1.0,
+        "speed_kp": 2.0,
+        "speed_lead_s": 0.0,
+        "slip_limit": 0.9,
     }
     unknown = set(gains) - set(values)
     if unknown:
@@ -380,7 +424,7 @@ def make_driver(
     if skill is not None:
         mult["mass"] = skill
     mult.update(multipliers or {})
-    return DriverParams(multipliers=multipliers_of(mult), law=law, **values)
+    return DriverParams(multipliers=multipliers_of(mult), law=law, speed_law=speed_law, **values)
 
 
 def validate(driver: DriverParams, where: str = "driver") -> DriverParams:
@@ -478,6 +522,67 @@ def human_steer(driver: DriverParams, state: DriverState, command, dt: float):
     decay = jnp.where(has_lag, jnp.exp(-dt / jnp.where(has_lag, lag, 1.0)), 0.0)
     steer = delayed + decay * (state.steer - delayed)
     return steer, DriverState(history=history, steer=steer)
+
+
+def feedforward_pedal(
+    driver: DriverParams, mass, v_target, a_target, u, resistance, drive_force, brake_force
+):
+    """Pedal t in [-1, 1] of the ``"feedforward"`` speed law.
+
+    The force the car needs to follow the profile, ``F = m (a_ref + k (v_ref - u)) + R(u)``
+    (the profile's acceleration ``a_ref = v dv/ds``, a proportional speed loop of gain
+    ``speed_kp``, and the drag and rolling resistance ``R``), over the largest drive force
+    (throttle) or brake force (brake) the car has now. The two scales are blended by a
+    logistic of ``F`` over 50 N so that the pedal is smooth through ``F = 0``.
+
+    Args:
+        driver: gains.
+        mass: [kg] mass the driver reckons with (its internal model's, with the wheels'
+            spin inertia).
+        v_target, a_target: [m/s], [m/s^2] reference speed and acceleration ahead.
+        u: [m/s] forward speed.
+        resistance: [N] drag plus rolling resistance at ``u``.
+        drive_force, brake_force: [N] full-throttle drive force in the current gear and
+            full-pedal brake force (both > 0).
+    """
+    force = mass * (a_target + driver.speed_kp * (v_target - u)) + resistance
+    w = jax.nn.sigmoid(force / 50.0)
+    pedal = force * (w / drive_force + (1.0 - w) / brake_force)
+    return smooth_clip(pedal, -1.0, 1.0, 0.02)
+
+
+#: [-] width of the slip control's fade (normalised slip from onset to no pedal).
+SLIP_CONTROL_WIDTH = 0.3
+
+
+def slip_control(driver: DriverParams, pedal, rho, driven):
+    """Traction control and ABS of the feedforward speed law: the pedal faded out as the
+    tyres pass their peak.
+
+    ``rho`` (4,) is each wheel's normalised combined slip ``sqrt((kappa / kappa_p)^2 +
+    (alpha / alpha_p)^2)`` (1 at the combined-slip peak of :func:`diffveh.tire.combined`).
+    Throttle is faded by a smoothstep from ``rho = slip_limit`` on the driven wheels to none
+    ``SLIP_CONTROL_WIDTH`` later; brake likewise on all four wheels. The two are blended by a
+    logistic of the pedal (smooth through 0). A spinning or locking wheel gives less force
+    than one at its peak, and no side force: a limit driver (or its car's TC and ABS) keeps
+    the tyres near the peak.
+    """
+    soft = 0.05  # [-] smooth maximum over the wheels (log-sum-exp)
+    rho_drive = soft * jax.nn.logsumexp(rho / soft, b=driven)
+    rho_all = soft * jax.nn.logsumexp(rho / soft) - soft * jnp.log(4.0)
+    fade_drive = 1.0 - smoothstep((rho_drive - driver.slip_limit) / SLIP_CONTROL_WIDTH)
+    fade_brake = 1.0 - smoothstep((rho_all - driver.slip_limit) / SLIP_CONTROL_WIDTH)
+    w = jax.nn.sigmoid(pedal / 0.01)
+    return pedal * (w * fade_drive + (1.0 - w) * fade_brake)
+
+
+def reference_ahead(driver: DriverParams, track: Track, v_ref, s, u):
+    """Reference speed [m/s] and acceleration [m/s^2] ``u * speed_lead_s`` ahead of ``s``."""
+    s_lead = s + driver.speed_lead_s * smooth_max(u, 0.0, 0.1)
+    ds = track.ds
+    v0 = periodic_interp(v_ref, track.length, s_lead)
+    v1 = periodic_interp(v_ref, track.length, s_lead + ds)
+    return v0, (v1 * v1 - v0 * v0) / (2.0 * ds)
 
 
 def longitudinal_control(driver: DriverParams, v_target, u):

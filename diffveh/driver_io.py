@@ -6,6 +6,8 @@ profile named by ``profile`` (default ``"machine"``) and the law's default gains
 
     profile = "average"           # base driver (diffveh.driver.PROFILES)
     law = "thesis"                # thesis | heilmeier | eom
+    speed_law = "feedforward"     # preview | feedforward
+    aggression = 0.9              # fraction of the car's envelope (envelope profile only)
     xi = 0.8                      # damping ratio of the desired offset decay [-]
     omega_rad_s = 2.0             # its natural frequency
     kp_rad_m = 1.0                # curvature feedback gain
@@ -54,8 +56,12 @@ KEYS = {
     "reaction_delay_s": ("reaction_delay_s", 1.0, "pure delay of the steering [s]"),
     "steer_lag_s": ("steer_lag_s", 1.0, "first-order steering lag time constant [s]"),
     "max_steer_deg": ("max_steer", math.pi / 180.0, "road-wheel steering limit [deg]"),
+    "aggression": ("aggression", 1.0, "fraction of the car's envelope used [-]"),
+    "speed_kp_per_s": ("speed_kp", 1.0, "feedforward speed law: speed-loop gain [1/s]"),
+    "speed_lead_s": ("speed_lead_s", 1.0, "feedforward speed law: reference read ahead [s]"),
+    "slip_limit": ("slip_limit", 1.0, "feedforward speed law: slip-control onset [-]"),
 }
-_STRINGS = ("profile", "law")
+_STRINGS = ("profile", "law", "speed_law")
 _TABLE = "internal_model"
 #: [rad] range of ``max_steer_deg`` (in rad).
 _MAX_STEER_RANGE = (math.radians(5.0), math.radians(60.0))
@@ -93,6 +99,9 @@ def driver_from_table(table: dict, car, path="driver settings", law: str | None 
     file_law = table.get("law")
     if file_law is not None and file_law not in drv.LAWS:
         raise _bad(path, "law", f"one of {', '.join(drv.LAWS)}", file_law)
+    file_speed_law = table.get("speed_law")
+    if file_speed_law is not None and file_speed_law not in drv.SPEED_LAWS:
+        raise _bad(path, "speed_law", f"one of {', '.join(drv.SPEED_LAWS)}", file_speed_law)
     gains = {}
     for key, (field, factor, _doc) in KEYS.items():
         if key in table:
@@ -109,7 +118,14 @@ def driver_from_table(table: dict, car, path="driver settings", law: str | None 
         )
     lo, hi = drv.MULTIPLIER_BOUNDS
     mult = {k: _number(path, f"{_TABLE}.{k}", v, lo, hi) for k, v in mults.items()}
-    return drv.make_driver(car, multipliers=mult, law=law or file_law, profile=profile, **gains)
+    return drv.make_driver(
+        car,
+        multipliers=mult,
+        law=law or file_law,
+        profile=profile,
+        speed_law=file_speed_law,
+        **gains,
+    )
 
 
 def load_driver_toml(path: str | os.PathLike, car, law: str | None = None):
@@ -131,7 +147,7 @@ def load_driver_toml(path: str | os.PathLike, car, law: str | None = None):
 
 def driver_to_toml(driver: drv.DriverParams, title: str = "diffveh driver") -> str:
     """Every key of ``driver`` as TOML text (a complete, self-contained file)."""
-    lines = [f"# {title}", f'law = "{driver.law}"']
+    lines = [f"# {title}", f'law = "{driver.law}"', f'speed_law = "{driver.speed_law}"']
     for key, (field, factor, doc) in KEYS.items():
         lines.append(f"{key} = {float(getattr(driver, field)) / factor!r}  # {doc}")
     lines += ["", f"[{_TABLE}]"]

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 
 from diffveh import driver as drv
-from diffveh import integrate, vehicle
+from diffveh import envelope, integrate, resistance, suspension, tire, vehicle, wheel
 from diffveh import speed_profile as sp
 from diffveh.safe import smooth_abs, smooth_max
 from diffveh.track import Track, interpolate
@@ -43,6 +43,7 @@ from diffveh.vehicle import VehicleParams, VehicleState
 SPIN_HEADING_RAD = 0.5 * math.pi
 #: [m] temperature of the smooth (log-mean-exp) peak offset.
 PEAK_TAU_M = 0.02
+LATERAL_SLIP_WEIGHT = 0.0
 #: [m] smoothing width of the track-limit penalty's softplus.
 PENALTY_TAU_M = 0.05
 
@@ -162,7 +163,7 @@ class LapResult:
     distance: jax.Array
 
 
-def n_steps_for(track_or_length, config: SimConfig, limits=None) -> int:
+def n_steps_for(track_or_length, config: SimConfig, limits=None, aggression=None) -> int:
     """Number of steps of a lap (static): ``t_max / dt`` rounded up to whole records.
 
     Without ``config.t_max`` the time budget is 1.3 times the reference profile's lap time
@@ -173,14 +174,20 @@ def n_steps_for(track_or_length, config: SimConfig, limits=None) -> int:
     Args:
         track_or_length: a :class:`~diffveh.track.Track` or its length [m].
         config: the lap settings.
-        limits: optional concrete :class:`~diffveh.speed_profile.SpeedProfileParams`.
+        limits: optional concrete :class:`~diffveh.speed_profile.SpeedProfileParams` or
+            :class:`~diffveh.envelope.Envelope`.
+        aggression: the lowest aggression of the laps when ``limits`` is an envelope (default
+            1.0).
     """
     t_max = config.t_max
     if t_max is None:
         if limits is not None and isinstance(track_or_length, Track):
-            t_ref = float(
-                sp.profile_lap_time(track_or_length, sp.speed_profile(track_or_length, limits))
-            )
+            if isinstance(limits, envelope.Envelope):
+                a = 1.0 if aggression is None else float(aggression)
+                v = sp.envelope_profile(track_or_length, limits, a)
+            else:
+                v = sp.speed_profile(track_or_length, limits)
+            t_ref = float(sp.profile_lap_time(track_or_length, v))
             t_max = 30.0 * math.ceil((1.3 * t_ref + 20.0) / 30.0)
         else:
             length = float(
@@ -219,6 +226,18 @@ def _frenet_rates(state: LapState, d_car: VehicleState, kappa):
     return s_dot, n_dot, d_car.psi - kappa * s_dot
 
 
+def _normalised_slip(vehicle_params: VehicleParams, car: VehicleState):
+    """(4,) [-] each tyre's combined slip over its peak slips, ``sqrt((kappa / kappa_p)^2 +
+    (alpha / alpha_p)^2)``, with the peak slips at the static loads (they change by a few per
+    cent over the loads of a lap for S1)."""
+    tp = wheel.axle_tire(vehicle_params.wheels)
+    w = suspension.static_corner_loads(vehicle_params.mass, vehicle_params.a, vehicle_params.b)
+    kappa_p, alpha_p = tire.peak_slips(tp, w)
+    rx = car.slip_long / kappa_p
+    ry = LATERAL_SLIP_WEIGHT * car.slip_lat / jnp.tan(alpha_p)
+    return jnp.sqrt(rx * rx + ry * ry + 1e-12)
+
+
 def controls(
     vehicle_params,
     driver,
@@ -239,7 +258,25 @@ def controls(
         driver, model, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target
     )
     steer, memory = drv.human_steer(driver, memory, command, config.dt)
-    pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u)
+    if driver.speed_law == "feedforward":
+        v_t, a_t = drv.reference_ahead(driver, track, v_ref, state.s, state.car.u)
+        drive_force, brake_force = vehicle.full_pedal_forces(
+            vehicle_params, state.car, smooth=config.smooth_gear
+        )
+        wh = vehicle_params.wheels
+        front = vehicle_params.powertrain.drive_front_share
+        driven = suspension.per_wheel(front, 1.0 - front) > 0.0
+        mass = model.mass + 4.0 * wh.wheel_inertia / wh.wheel_radius**2
+        resist = resistance.level_road_resistance(
+            vehicle_params.resistance, vehicle_params.mass, state.car.u, vehicle.GRAVITY_MPS2
+        )
+        pedal = drv.feedforward_pedal(
+            driver, mass, v_t, a_t, state.car.u, resist, drive_force, brake_force
+        )
+        pedal = drv.slip_control(driver, pedal, _normalised_slip(vehicle_params, state.car), driven)
+        pv = dataclasses.replace(pv, v_target=v_t)
+    else:
+        pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u)
     ctrl = vehicle.controls_from_pedals(
         vehicle_params, state.car, steer, pedal, smooth=config.smooth_gear
     )
@@ -294,8 +331,21 @@ def _all_finite(tree):
     return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
 
 
+def reference_speed(track: Track, limits, driver: drv.DriverParams):
+    """(M,) [m/s] the reference speed the driver follows.
+
+    ``limits`` is either a :class:`~diffveh.speed_profile.SpeedProfileParams` (the fixed-limit
+    profile, :func:`~diffveh.speed_profile.speed_profile`) or the car's
+    :class:`~diffveh.envelope.Envelope` (the QSS profile,
+    :func:`~diffveh.speed_profile.envelope_profile`, at the driver's ``aggression``).
+    """
+    if isinstance(limits, envelope.Envelope):
+        return sp.envelope_profile(track, limits, driver.aggression)
+    return sp.speed_profile(track, limits)
+
+
 def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
-    v_ref = sp.speed_profile(track, limits)
+    v_ref = reference_speed(track, limits, driver)
     length = track.length
     dt = config.dt
     # Start in the steady turn the driver aims for (its previewed curvature at s = 0).
@@ -484,8 +534,10 @@ def simulate_lap(
         vehicle_params: the car.
         driver: the driver (gains and internal model), see :func:`diffveh.driver.make_driver`.
         track: the processed track.
-        limits: limits of the reference speed profile the driver follows (default limits if
-            None).
+        limits: what the driver's reference speed is built from: fixed limits
+            (:class:`~diffveh.speed_profile.SpeedProfileParams`, the default ones if None) or
+            the car's :class:`~diffveh.envelope.Envelope` (QSS profile at the driver's
+            aggression).
         config: static settings (``SimConfig()`` if None).
 
     Returns:
@@ -501,7 +553,7 @@ def simulate_lap(
     """
     limits = sp.SpeedProfileParams() if limits is None else limits
     config = SimConfig() if config is None else config
-    n_steps = n_steps_for(track, config, limits)
+    n_steps = n_steps_for(track, config, limits, driver.aggression)
     return _simulate_jit(vehicle_params, driver, track, limits, config, n_steps)
 
 

@@ -104,6 +104,7 @@ __all__ = [
     "derivatives",
     "evaluate",
     "field_names",
+    "full_pedal_forces",
     "get_field",
     "outputs",
     "overturning_ratio",
@@ -746,6 +747,25 @@ def controls_from_pedals(
     """
     drive, brake = pedal_torques(params, pedal, state.omega, state.u, smooth=smooth)
     return Controls(steer=jnp.asarray(steer, dtype=float), drive_torque=drive, brake_torque=brake)
+
+
+def full_pedal_forces(params: VehicleParams, state: VehicleState, smooth: bool = False):
+    """``(drive, brake)`` [N]: the wheel force of full throttle in the gear chosen by speed
+    (at the current wheel speeds, :func:`pedal_torques`' gear choice) and of full brake, both
+    as torque over the wheel radius (what a driver's pedal can ask for).
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> p = default_car()
+        >>> drive, brake = full_pedal_forces(p, static_state(p, 20.0))
+    """
+    pt, radius = params.powertrain, params.wheels.wheel_radius
+    per_gear = powertrain.wheel_torque_per_gear(pt, state.omega)
+    if smooth:
+        torque = jnp.sum(powertrain.smooth_gear_weights(pt, radius, state.u) * per_gear)
+    else:
+        torque = per_gear[powertrain.select_gear(pt, radius, state.u)]
+    return torque / radius, params.brakes.brake_torque_max / radius
 
 
 def select_gear(params: VehicleParams, speed_mps):

@@ -24,7 +24,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from diffveh import costs, simulate, vehicle
+from diffveh import costs, envelope, simulate, vehicle
 from diffveh import driver as drv
 from diffveh import speed_profile as sp
 from diffveh.track import Track
@@ -91,6 +91,7 @@ class LapProblem:
     config: simulate.SimConfig = GRAD_CONFIG
     n_steps: int = 0
     weights: costs.CostWeights = DEFAULT_WEIGHTS
+    envelope_config: envelope.EnvelopeConfig | None = None
 
     @classmethod
     def create(
@@ -103,16 +104,40 @@ class LapProblem:
         config: simulate.SimConfig = GRAD_CONFIG,
         weights: costs.CostWeights = DEFAULT_WEIGHTS,
         n_steps: int | None = None,
+        envelope_config: envelope.EnvelopeConfig | None = None,
+        aggression: float = 1.0,
     ) -> LapProblem:
         """The problem of moving ``names`` within their documented bounds for ``car``.
 
         ``n_steps`` defaults to :func:`diffveh.simulate.n_steps_for` at :func:`slowest_limits`.
+        With ``envelope_config`` every lap drives on the QSS profile of the car being
+        optimised (its envelope is recomputed from the moved parameters inside the
+        differentiated lap, so the target speed follows the setup); ``aggression`` is the
+        driver's (the lowest of its box if it is moved) and sets the number of steps.
         """
         space = Space.create(names, car)
+        if envelope_config is not None:
+            fixed = [n for n in space.names if n in sp.BOUNDS]
+            if fixed:
+                raise ValueError(
+                    f"{', '.join(fixed)}: limits of the fixed-limit profile, which the envelope "
+                    "profile does not use"
+                )
+            low = space.bounds_dict().get("aggression", (aggression, aggression))[0]
+            if n_steps is None:
+                base = envelope.cached_envelope(car, envelope_config)
+                n_steps = simulate.n_steps_for(track, config, base, min(low, aggression))
         if n_steps is None:
             slow = slowest_limits(limits, space.names, space.bounds_dict())
             n_steps = simulate.n_steps_for(track, config, slow)
-        return cls(track=track, space=space, config=config, n_steps=int(n_steps), weights=weights)
+        return cls(
+            track=track,
+            space=space,
+            config=config,
+            n_steps=int(n_steps),
+            weights=weights,
+            envelope_config=envelope_config,
+        )
 
     # ------------------------------------------------------------------ pure functions
     def _lap_fn(self):
@@ -125,6 +150,8 @@ class LapProblem:
     def lap(self, x, car, driver, limits) -> simulate.LapResult:
         """The lap at parameter values ``x`` (pure; jit/vmap/grad it)."""
         c, d, lim = self.params(x, car, driver, limits)
+        if self.envelope_config is not None:
+            lim = envelope.envelope(c, self.envelope_config)
         return self._lap_fn()(c, d, lim)
 
     def loss(self, x, car, driver, limits):

@@ -24,7 +24,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from diffveh import costs, params_io, report, simulate, track_io
+from diffveh import costs, envelope, params_io, report, simulate, track_io
 from diffveh import driver as drv
 from diffveh import speed_profile as sp
 from optimise import results as rio
@@ -105,7 +105,12 @@ class SetupOptimiser:
         driver_profile: str = "machine",
         law: str | None = None,
     ) -> SetupOptimiser:
-        """Load the track and vehicle and build the problem (nothing is compiled yet)."""
+        """Load the track and vehicle and build the problem (nothing is compiled yet).
+
+        ``gains`` with an ``aggression`` drive on the car's own QSS profile (the envelope
+        of the car being optimised, :class:`~optimise.problem.LapProblem`) instead of the
+        fixed ``limits``; ``gains`` may also give the ``speed_law``.
+        """
         if grad_mode not in GRAD_MODES:
             raise ValueError(f"gradient mode {grad_mode!r}: expected one of {GRAD_MODES}")
         if track is None:
@@ -114,10 +119,20 @@ class SetupOptimiser:
             car = params_io.get_vehicle(vehicle)
         limits = sp.validate(limits or sp.SpeedProfileParams(), where="base limits")
         gains = dict(gains or {})
-        drv.validate(
+        base_driver = drv.validate(
             drv.make_driver(car, law=law, profile=driver_profile, **gains), where="base driver"
         )
-        problem = LapProblem.create(track, car, limits, names, config=config, weights=weights)
+        on_envelope = "aggression" in gains
+        problem = LapProblem.create(
+            track,
+            car,
+            limits,
+            names,
+            config=config,
+            weights=weights,
+            envelope_config=envelope.EnvelopeConfig() if on_envelope else None,
+            aggression=float(base_driver.aggression),
+        )
         adam = Adam(
             problem.loss,
             problem.space,

@@ -371,3 +371,48 @@ def test_validate_rejects_out_of_range_delay_and_multipliers(car):
         drv.validate(drv.make_driver(car, reaction_delay_s=0.5))
     with pytest.raises(ValueError, match="multiplier mass"):
         drv.validate(drv.make_driver(car, skill=0.1))
+
+
+# ------------------------------------------------------------------ the limit driver (speed)
+
+
+def test_feedforward_pedal_by_hand(car):
+    d = drv.make_driver(car, profile="limit")
+    assert d.speed_law == "feedforward" and d.aggression == 1.0
+    mass, drive, brake, resist = 1200.0, 6000.0, 14000.0, 300.0
+    # on the profile (no speed error): the force of the profile's acceleration plus drag
+    got = drv.feedforward_pedal(d, mass, 20.0, 2.0, 20.0, resist, drive, brake)
+    force = mass * 2.0 + resist
+    w = 1.0 / (1.0 + math.exp(-force / 50.0))
+    # (the smooth clip to [-1, 1] moves values inside it by < 2e-4)
+    assert float(got) == pytest.approx(force * (w / drive + (1 - w) / brake), rel=2e-3)
+    assert float(got) == pytest.approx(force / drive, rel=2e-3)  # far from the blend
+    # braking: 1 m/s too fast and a -8 m/s^2 profile
+    got = drv.feedforward_pedal(d, mass, 20.0, -8.0, 21.0, resist, drive, brake)
+    force = mass * (-8.0 + float(d.speed_kp) * -1.0) + resist
+    assert float(got) == pytest.approx(force / brake, rel=2e-3)
+    # more force than the car has: a full pedal, never more
+    assert float(drv.feedforward_pedal(d, mass, 20.0, 20.0, 20.0, 0.0, drive, brake)) <= 1.0
+
+
+def test_slip_control_fades_the_pedal_past_the_tyre_peak(car):
+    d = drv.make_driver(car, profile="limit")
+    driven = jnp.array([False, False, True, True])
+    calm = jnp.full(4, 0.3)
+    assert float(drv.slip_control(d, 0.8, calm, driven)) == pytest.approx(0.8, rel=1e-9)
+    assert float(drv.slip_control(d, -0.8, calm, driven)) == pytest.approx(-0.8, rel=1e-9)
+    spinning = jnp.array([0.3, 0.3, 0.3, d.slip_limit + drv.SLIP_CONTROL_WIDTH + 0.1])
+    assert abs(float(drv.slip_control(d, 0.8, spinning, driven))) < 1e-6  # traction control
+    locking_front = jnp.array([d.slip_limit + 0.5, 0.3, 0.3, 0.3])
+    assert abs(float(drv.slip_control(d, -0.8, locking_front, driven))) < 1e-6  # ABS
+    # a locking front wheel does not cut the throttle (it is not driven)
+    assert float(drv.slip_control(d, 0.8, locking_front, driven)) == pytest.approx(0.8, rel=1e-6)
+
+
+def test_profiles_carry_an_aggression_and_the_speed_law_is_checked(car):
+    values = [drv.make_driver(car, profile=p).aggression for p in drv.HUMAN_PROFILES]
+    assert values == sorted(values, reverse=True) and values[0] == 1.0
+    with pytest.raises(ValueError, match="speed law"):
+        drv.make_driver(car, speed_law="cruise")
+    with pytest.raises(ValueError, match="aggression"):
+        drv.validate(drv.make_driver(car, aggression=2.0))

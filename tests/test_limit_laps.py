@@ -1,0 +1,77 @@
+"""Closed-loop laps at the car's limit (slow): the limit driver on the car's own QSS profile,
+the ``lap --aggression`` command, and sweeps whose target speed follows the setup."""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+
+from diffveh import batch, cli, envelope, presets, simulate, track_io, vehicle
+from diffveh import driver as drv
+from diffveh import speed_profile as sp
+
+pytestmark = pytest.mark.slow
+
+CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+
+
+@pytest.fixture(scope="module")
+def car():
+    return presets.default_car()
+
+
+@pytest.fixture(scope="module")
+def env(car):
+    return envelope.cached_envelope(car)
+
+
+def _lap(car, env, track, driver):
+    n = simulate.n_steps_for(track, CONFIG, env, driver.aggression)
+    return jax.jit(simulate.lap_function(track, CONFIG, n))(car, driver, env)
+
+
+@pytest.mark.parametrize("name", ["Norisring", "windsor_f463"])
+def test_limit_driver_at_aggression_1_stays_on_track_within_3_percent_of_its_qss(car, env, name):
+    track, _ = track_io.load_track(name)
+    qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, env, 1.0)))
+    res = _lap(car, env, track, drv.make_driver(car, profile="limit"))
+    assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+    # never faster than its own QSS (the closed loop cannot beat the envelope) ...
+    assert float(res.lap_time) > qss
+    # ... and within 3 % of it (docs/envelope.md: 2.06 % and 2.14 %)
+    assert float(res.lap_time) < 1.03 * qss
+
+
+def test_lap_command_drives_on_the_envelope(capsys, car, env):
+    code = cli.main(["lap", "--track", "windsor_f463", "--aggression", "0.95", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert out["speed_profile"] == "envelope" and out["aggression"] == 0.95
+    assert out["speed_law"] == "feedforward"
+    track, _ = track_io.load_track("windsor_f463")
+    qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, env, 0.95)))
+    assert out["profile_lap_time_s"] == pytest.approx(qss, abs=1e-3)
+    assert qss < out["lap_time_s"] < 1.03 * qss and not out["off_track"]
+
+
+def test_sweep_on_the_envelope_gives_each_setup_its_own_target(car):
+    track, _ = track_io.load_track("windsor_f463")
+    rows = batch.sweep(
+        track,
+        car,
+        {"roll_front_share": [0.4, 0.6]},
+        driver=drv.make_driver(car, profile="limit", aggression=0.9),
+        envelope_config=envelope.EnvelopeConfig(),
+    )
+    for row in rows:
+        one = envelope.cached_envelope(vehicle.with_roll_front_share(car, row["roll_front_share"]))
+        qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, one, 0.9)))
+        assert row["profile_lap_time_s"] == pytest.approx(qss, abs=1e-3)
+        assert row["completed"] and not row["off_track"]
+    times = np.array([r["profile_lap_time_s"] for r in rows])
+    assert abs(times[0] - times[1]) > 1.0  # the split moves the car's own target by seconds
+    with pytest.raises(ValueError, match="fixed-limit"):
+        batch.sweep(
+            track, car, {"a_lat_max": [6.0, 7.0]}, envelope_config=envelope.EnvelopeConfig()
+        )
