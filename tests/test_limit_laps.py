@@ -75,3 +75,31 @@ def test_sweep_on_the_envelope_gives_each_setup_its_own_target(car):
         batch.sweep(
             track, car, {"a_lat_max": [6.0, 7.0]}, envelope_config=envelope.EnvelopeConfig()
         )
+
+
+def test_optimise_on_the_envelope_moves_the_target_with_the_setup(tmp_path, capsys, car):
+    out = tmp_path / "opt"
+    code = cli.main(
+        [
+            "optimise",
+            "--track",
+            "windsor_f463",
+            "--aggression",
+            "0.9",
+            "--params",
+            "roll_front_share",
+            "--steps",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+            "--no-plots",
+        ]
+    )
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0
+    data = json.loads((out / "results.json").read_text())
+    assert data["base"]["gains"] == {"aggression": 0.9, "speed_law": "feedforward"}
+    # the first step follows the gradient of the car's own QSS target: more front roll
+    # stiffness is faster on this circuit (docs/envelope.md section 4)
+    assert summary["final"]["params"]["roll_front_share"] > 0.55
