@@ -89,7 +89,7 @@ def test_optimise_on_the_envelope_moves_the_target_with_the_setup(tmp_path, caps
             "--params",
             "roll_front_share",
             "--steps",
-            "1",
+            "2",
             "--out",
             str(out),
             "--json",
@@ -100,6 +100,6 @@ def test_optimise_on_the_envelope_moves_the_target_with_the_setup(tmp_path, caps
     assert code == 0
     data = json.loads((out / "results.json").read_text())
     assert data["base"]["gains"] == {"aggression": 0.9, "speed_law": "feedforward"}
-    # the first step follows the gradient of the car's own QSS target: more front roll
+    # the step follows the gradient of the car's own QSS target: more front roll
     # stiffness is faster on this circuit (docs/envelope.md section 4)
     assert summary["final"]["params"]["roll_front_share"] > 0.55
