@@ -185,8 +185,9 @@ class DriverParams:
         speed_kp: () [1/s] feedforward speed law: acceleration asked per m/s of speed error.
         speed_lead_s: () [s] feedforward speed law: the reference is read ``u * speed_lead_s``
             ahead of the car (to cover the delay from pedal to tyre force).
-        slip_limit: () [-] feedforward speed law: normalised combined slip at which the slip
-            control starts to take pedal away (:func:`slip_control`).
+        slip_limit: () [-] feedforward speed law: slip ratio, as a fraction of the tyre's
+            peak slip ratio, at which the slip control starts to take pedal away
+            (:func:`slip_control`).
         multipliers: the :class:`ModelMultipliers` of the driver's internal model.
         law: static; one of :data:`LAWS`.
         speed_law: static; one of :data:`SPEED_LAWS`.
@@ -559,8 +560,9 @@ def slip_control(driver: DriverParams, pedal, rho, driven):
     """Traction control and ABS of the feedforward speed law: the pedal faded out as the
     tyres pass their peak.
 
-    ``rho`` (4,) is each wheel's normalised combined slip ``sqrt((kappa / kappa_p)^2 +
-    (alpha / alpha_p)^2)`` (1 at the combined-slip peak of :func:`diffveh.tire.combined`).
+    ``rho`` (4,) is each wheel's slip ratio over its peak slip ratio (1 at the peak of the
+    longitudinal curve of :func:`diffveh.tire.combined`; the slip angle is not counted, see
+    :func:`diffveh.simulate._normalised_slip`).
     Throttle is faded by a smoothstep from ``rho = slip_limit`` on the driven wheels to none
     ``SLIP_CONTROL_WIDTH`` later; brake likewise on all four wheels. The two are blended by a
     logistic of the pedal (smooth through 0). A spinning or locking wheel gives less force

@@ -43,7 +43,6 @@ from diffveh.vehicle import VehicleParams, VehicleState
 SPIN_HEADING_RAD = 0.5 * math.pi
 #: [m] temperature of the smooth (log-mean-exp) peak offset.
 PEAK_TAU_M = 0.02
-LATERAL_SLIP_WEIGHT = 0.0
 #: [m] smoothing width of the track-limit penalty's softplus.
 PENALTY_TAU_M = 0.05
 
@@ -227,15 +226,18 @@ def _frenet_rates(state: LapState, d_car: VehicleState, kappa):
 
 
 def _normalised_slip(vehicle_params: VehicleParams, car: VehicleState):
-    """(4,) [-] each tyre's combined slip over its peak slips, ``sqrt((kappa / kappa_p)^2 +
-    (alpha / alpha_p)^2)``, with the peak slips at the static loads (they change by a few per
-    cent over the loads of a lap for S1)."""
+    """(4,) [-] each tyre's slip ratio over its peak slip ratio, ``|kappa| / kappa_p``
+    (smooth), with the peak at the static loads (it changes by a few per cent over the loads
+    of a lap for S1).
+
+    The slip angle is left out on purpose: with ``sqrt((kappa / kappa_p)^2 + (alpha /
+    alpha_p)^2)`` the ABS released the brakes whenever the car cornered near its limit, and
+    the limit driver arrived too fast (thesis course, aggression 1.0: off track at 350 m and
+    spun; docs/envelope.md section 3)."""
     tp = wheel.axle_tire(vehicle_params.wheels)
     w = suspension.static_corner_loads(vehicle_params.mass, vehicle_params.a, vehicle_params.b)
-    kappa_p, alpha_p = tire.peak_slips(tp, w)
-    rx = car.slip_long / kappa_p
-    ry = LATERAL_SLIP_WEIGHT * car.slip_lat / jnp.tan(alpha_p)
-    return jnp.sqrt(rx * rx + ry * ry + 1e-12)
+    kappa_p, _ = tire.peak_slips(tp, w)
+    return smooth_abs(car.slip_long / kappa_p, 1e-6)
 
 
 def controls(
