@@ -182,7 +182,9 @@ def batched_lap_function(
         res = lap(c, d, lim)
         extra = {
             "roll_front_share": vehicle.roll_front_share(c),
-            "profile_lap_time": sp.profile_lap_time(track, simulate.reference_speed(track, lim, d)),
+            "profile_lap_time": sp.profile_lap_time(
+                track, simulate.reference_speed(track, lim, d.aggression)
+            ),
         }
         return res, extra
 

@@ -162,7 +162,7 @@ def cmd_lap(args) -> int:
         _progress(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)...")
         limits = envelope.cached_envelope(car)
     n_steps = simulate.n_steps_for(track, cfg, limits, drv.aggression)
-    v_ref = simulate.reference_speed(track, limits, drv)
+    v_ref = simulate.reference_speed(track, limits, drv.aggression)
     _progress(
         f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of {args.dt * 1e3:g} ms "
         f"({args.method}); compiling..."

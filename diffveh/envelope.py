@@ -258,9 +258,10 @@ class _Car:
         fy = jax.vmap(lambda al: side * tire.pure_lateral(tp, -side * al, fz))(alphas)
         return alphas, jnp.stack([fy[:, 0] + fy[:, 1], fy[:, 2] + fy[:, 3]], axis=1)
 
-    def common_slip_efficiency(self, fz, curves):
-        """(2,) [-] ``eta`` per axle: the best common slip angle's share of the peak sum."""
-        _, fy_peak = tire.peak_forces(self.tyre, fz)
+    @staticmethod
+    def common_slip_efficiency(fy_peak, curves):
+        """(2,) [-] ``eta`` per axle: the best common slip angle's share of the sum of the
+        wheels' peak side forces ``fy_peak`` (4,)."""
         peaks = jnp.stack([fy_peak[0] + fy_peak[1], fy_peak[2] + fy_peak[3]])
         return jnp.max(curves[1], axis=0) / peaks
 
@@ -286,7 +287,7 @@ class _Car:
         fx_peak, fy_peak = tire.peak_forces(self.tyre, fz)
         used = jnp.abs(fx_wheel) / fx_peak
         lateral = fy_peak * jnp.sqrt(smooth_max(1.0 - used * used, 0.0, 1e-6))
-        eta = self.common_slip_efficiency(fz, self.axle_curves(fz, n_alpha))
+        eta = self.common_slip_efficiency(fy_peak, self.axle_curves(fz, n_alpha))
         capacity = eta * jnp.stack([lateral[0] + lateral[1], lateral[2] + lateral[3]])
         spare = jnp.minimum(jnp.min(capacity - y_axle), jnp.min(fx_peak - jnp.abs(fx_wheel)))
         return spare / (self.m * GRAVITY_MPS2)

@@ -181,12 +181,10 @@ def n_steps_for(track_or_length, config: SimConfig, limits=None, aggression=None
     t_max = config.t_max
     if t_max is None:
         if limits is not None and isinstance(track_or_length, Track):
-            if isinstance(limits, envelope.Envelope):
-                a = 1.0 if aggression is None else float(aggression)
-                v = sp.envelope_profile(track_or_length, limits, a)
-            else:
-                v = sp.speed_profile(track_or_length, limits)
-            t_ref = float(sp.profile_lap_time(track_or_length, v))
+            a = 1.0 if aggression is None else float(aggression)
+            t_ref = float(
+                sp.profile_lap_time(track_or_length, reference_speed(track_or_length, limits, a))
+            )
             t_max = 30.0 * math.ceil((1.3 * t_ref + 20.0) / 30.0)
         else:
             length = float(
@@ -333,21 +331,21 @@ def _all_finite(tree):
     return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
 
 
-def reference_speed(track: Track, limits, driver: drv.DriverParams):
+def reference_speed(track: Track, limits, aggression):
     """(M,) [m/s] the reference speed the driver follows.
 
     ``limits`` is either a :class:`~diffveh.speed_profile.SpeedProfileParams` (the fixed-limit
-    profile, :func:`~diffveh.speed_profile.speed_profile`) or the car's
-    :class:`~diffveh.envelope.Envelope` (the QSS profile,
+    profile, :func:`~diffveh.speed_profile.speed_profile`, which ignores ``aggression``) or the
+    car's :class:`~diffveh.envelope.Envelope` (the QSS profile,
     :func:`~diffveh.speed_profile.envelope_profile`, at the driver's ``aggression``).
     """
     if isinstance(limits, envelope.Envelope):
-        return sp.envelope_profile(track, limits, driver.aggression)
+        return sp.envelope_profile(track, limits, aggression)
     return sp.speed_profile(track, limits)
 
 
 def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
-    v_ref = reference_speed(track, limits, driver)
+    v_ref = reference_speed(track, limits, driver.aggression)
     length = track.length
     dt = config.dt
     # Start in the steady turn the driver aims for (its previewed curvature at s = 0).

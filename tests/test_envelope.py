@@ -1,7 +1,6 @@
 """The g-g-v envelope and the QSS speed profile: hand calculations, the 10-DOF model's steady
 state, the profile's consistency with the envelope, gradients, jit/vmap, command line."""
 
-import dataclasses
 import json
 import math
 
@@ -228,13 +227,9 @@ def test_envelope_config_rejects_bad_settings():
 
 
 def test_load_split_is_at_least_the_open_differential(car, env):
-    by_load = envelope.cached_envelope(car, dataclasses.replace(env_config(), wheel_split="load"))
+    by_load = envelope.cached_envelope(car, envelope.EnvelopeConfig(wheel_split="load"))
     assert np.all(np.asarray(by_load.max_drive) >= np.asarray(env.max_drive) - 1e-6)
     np.testing.assert_allclose(by_load.max_lateral, env.max_lateral)
-
-
-def env_config():
-    return envelope.EnvelopeConfig()
 
 
 def _cli(capsys, *argv):
