@@ -19,13 +19,40 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import jax
 import jax.numpy as jnp
 
-from diffveh.simulate import LapResult
+from diffveh.safe import smooth_abs
+
+if TYPE_CHECKING:  # the simulator accumulates the terms below: no import at run time
+    from diffveh.simulate import LapResult
 
 COST_NAMES = ("lap_time", "rms_offset", "peak_offset", "track_limits")
+
+#: [m] temperature of the smooth (log-mean-exp) peak offset.
+PEAK_TAU_M = 0.02
+#: [m] smoothing width of the track-limit penalty's softplus.
+PENALTY_TAU_M = 0.05
+
+
+def peak_offset_term(n):
+    """() [-] one sample's term ``|n| / tau`` of the smooth peak's log-sum-exp (smooth |n|)."""
+    return smooth_abs(n, 1e-3) / PEAK_TAU_M
+
+
+def smooth_peak(lse, count):
+    """() [m] the smooth peak offset ``tau (lse - log count)`` = tau log(mean(exp(|n| / tau)))
+    from the running log-sum-exp ``lse`` of :func:`peak_offset_term` over ``count`` samples."""
+    return PEAK_TAU_M * (lse - jnp.log(count))
+
+
+def track_limit_rate(excess):
+    """() [m^2] rate of the track-limit penalty: ``(tau_p softplus(excess / tau_p))^2``, ~0 on
+    track (``excess`` < 0, [m] beyond the nearer edge) and ~``excess^2`` far off it."""
+    soft = PENALTY_TAU_M * jax.nn.softplus(excess / PENALTY_TAU_M)
+    return soft * soft
 
 
 @jax.tree_util.register_dataclass

@@ -60,29 +60,44 @@ def _combine(y, a, terms):
     return jax.tree_util.tree_map(leaf, y, *[k for _, k in terms])
 
 
-def euler_step(f: Callable, y, t, dt):
-    """One explicit Euler step: ``y + dt f(y, t)`` (order 1)."""
-    return _axpy(y, dt, f(y, t))
+def _no_aux(f: Callable) -> Callable:
+    """``f(y, t) -> dy`` as ``f(y, t) -> (dy, None)``."""
+    return lambda y, t: (f(y, t), None)
 
 
-def heun_step(f: Callable, y, t, dt):
+def euler_step(f: Callable, y, t, dt, has_aux: bool = False):
+    """One explicit Euler step: ``y + dt f(y, t)`` (order 1).
+
+    With ``has_aux`` ``f`` returns ``(dy, aux)`` and the step ``(y_next, aux)``, ``aux`` of
+    the first stage, i.e. at the start ``(y, t)`` of the step (so are the other schemes').
+    """
+    k1, aux = (f if has_aux else _no_aux(f))(y, t)
+    y_next = _axpy(y, dt, k1)
+    return (y_next, aux) if has_aux else y_next
+
+
+def heun_step(f: Callable, y, t, dt, has_aux: bool = False):
     """One Heun step (explicit trapezoid, order 2)::
 
     k1 = f(y, t);  k2 = f(y + dt k1, t + dt);  y + dt (k1 + k2) / 2
     """
-    k1 = f(y, t)
-    k2 = f(_axpy(y, dt, k1), t + dt)
-    return _combine(y, dt, [(0.5, k1), (0.5, k2)])
+    g = f if has_aux else _no_aux(f)
+    k1, aux = g(y, t)
+    k2, _ = g(_axpy(y, dt, k1), t + dt)
+    y_next = _combine(y, dt, [(0.5, k1), (0.5, k2)])
+    return (y_next, aux) if has_aux else y_next
 
 
-def rk4_step(f: Callable, y, t, dt):
+def rk4_step(f: Callable, y, t, dt, has_aux: bool = False):
     """One classical Runge-Kutta step (order 4)."""
+    g = f if has_aux else _no_aux(f)
     half = 0.5 * dt
-    k1 = f(y, t)
-    k2 = f(_axpy(y, half, k1), t + half)
-    k3 = f(_axpy(y, half, k2), t + half)
-    k4 = f(_axpy(y, dt, k3), t + dt)
-    return _combine(y, dt / 6.0, [(1.0, k1), (2.0, k2), (2.0, k3), (1.0, k4)])
+    k1, aux = g(y, t)
+    k2, _ = g(_axpy(y, half, k1), t + half)
+    k3, _ = g(_axpy(y, half, k2), t + half)
+    k4, _ = g(_axpy(y, dt, k3), t + dt)
+    y_next = _combine(y, dt / 6.0, [(1.0, k1), (2.0, k2), (2.0, k3), (1.0, k4)])
+    return (y_next, aux) if has_aux else y_next
 
 
 METHODS: dict[str, Callable] = {"rk4": rk4_step, "heun": heun_step, "euler": euler_step}
@@ -102,24 +117,28 @@ def _check(method: str) -> str:
     return method
 
 
-def step(f: Callable, y, t, dt, method: str = "rk4"):
+def step(f: Callable, y, t, dt, method: str = "rk4", has_aux: bool = False):
     """One fixed step of the named method.
 
     Args:
-        f: right-hand side ``f(y, t) -> dy/dt`` (pytree in, same pytree out).
+        f: right-hand side ``f(y, t) -> dy/dt`` (pytree in, same pytree out); with
+            ``has_aux``, ``f(y, t) -> (dy/dt, aux)``.
         y: state pytree at time ``t``.
         t: time [s].
         dt: step [s].
         method: ``"rk4"``, ``"heun"`` or ``"euler"`` (static).
+        has_aux: whether ``f`` returns auxiliary outputs.
 
     Returns:
-        The state at ``t + dt``.
+        The state at ``t + dt``; with ``has_aux`` ``(state, aux)``, ``aux`` from the first
+        stage, evaluated at ``(y, t)`` (every scheme here starts there), so recording a
+        step's outputs costs no extra evaluation.
 
     Example:
         >>> import jax.numpy as jnp
         >>> y1 = step(lambda y, t: -y, jnp.array(1.0), 0.0, 0.1, "heun")
     """
-    return METHODS[_check(method)](f, y, t, dt)
+    return METHODS[_check(method)](f, y, t, dt, has_aux)
 
 
 @dataclasses.dataclass(frozen=True)

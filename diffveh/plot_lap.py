@@ -24,9 +24,10 @@ SIGNALS = [
 
 def signal(res: LapResult, name: str):
     """(distance, values) of a recorded signal over the active part of the lap."""
-    act = np.asarray(res.active)
-    s = np.asarray(res.s)[act]
-    vals = np.asarray(getattr(res, name))[act]
+    hist = res.history
+    act = np.asarray(hist.active)
+    s = np.asarray(hist.s)[act]
+    vals = np.asarray(getattr(hist, name))[act]
     if vals.ndim == 2:
         vals = vals.max(axis=1)
     return s, vals
@@ -46,7 +47,7 @@ def lap_figure(res: LapResult, track: Track, title: str):
     act = np.asarray(res.active)
     px, py = np.asarray(res.x)[act], np.asarray(res.y)[act]
     sc = ax_map.scatter(px, py, c=np.asarray(res.speed)[act] * 3.6, s=3, cmap="viridis")
-    off = np.asarray(res.off_track_flag)[act]
+    off = np.asarray(res.history.off_track)[act]
     if off.any():
         ax_map.plot(px[off], py[off], "x", color="red", ms=5, label="off track")
         ax_map.legend(loc="best")

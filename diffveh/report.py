@@ -27,7 +27,7 @@ CSV_COLUMNS = [
     ("roll_rad", "roll", 1.0),
     ("pitch_rad", "pitch", 1.0),
     ("gear", "gear", 1.0),
-    ("off_track", "off_track_flag", 1.0),
+    ("off_track", "off_track", 1.0),
 ]
 WHEELS = ("fl", "fr", "rl", "rr")
 
@@ -41,7 +41,7 @@ def lap_summary(res: LapResult, index=None) -> dict:
     """The lap's summary as JSON-ready values (``index`` picks one lap of a batch)."""
 
     def get(name):
-        v = np.asarray(getattr(res, name))
+        v = np.asarray(getattr(res.summary, name))
         return v if index is None else v[index]
 
     return {
@@ -62,13 +62,14 @@ def lap_summary(res: LapResult, index=None) -> dict:
 
 def histories_csv(res: LapResult) -> str:
     """The recorded time histories (active part of the lap) as CSV text with SI headers."""
-    act = np.asarray(res.active)
+    hist = res.history
+    act = np.asarray(hist.active)
     cols, names = [], []
     for col, attr, scale in CSV_COLUMNS:
-        cols.append(np.asarray(getattr(res, attr))[act].astype(float) * scale)
+        cols.append(np.asarray(getattr(hist, attr))[act].astype(float) * scale)
         names.append(col)
     for attr, unit in (("fz", "n"), ("utilisation", "")):
-        vals = np.asarray(getattr(res, attr))[act]
+        vals = np.asarray(getattr(hist, attr))[act]
         for k, w in enumerate(WHEELS):
             cols.append(vals[:, k].astype(float))
             names.append(f"{attr}_{w}" + (f"_{unit}" if unit else ""))

@@ -13,11 +13,14 @@ smooth functions of the parameters). World x, y, psi are integrated too, for plo
 One step (:func:`step`) reads like the physics: preview and driver (the law's steering
 command through the driver's reaction delay and steering lag,
 :func:`diffveh.driver.human_steer`; controls held over the step), then the vehicle model
-(loads, tyres, body forces inside ``vehicle.evaluate``), then the integrator. The lap starts
-at s = 0 on the line at the reference speed, runs a fixed number of steps (static), and stops
-integrating after the finish line (a done mask; ``lax.cond`` skips the work). The lap time is
-the finish-line crossing interpolated within its step, which is a differentiable function of
-the parameters.
+(loads, tyres, body forces inside ``vehicle.evaluate``, the normal-load fixed point warm-started
+from the previous step's solution), then the integrator. The lap starts at s = 0 on the line
+at the reference speed and runs until the finish line or a step budget (static): the time
+loop (:mod:`diffveh.loop`) is a ``while_loop`` over blocks of steps that ends when the lap
+(under ``vmap``: every lap of the batch) is done (``SimConfig.early_exit``), or a ``scan``
+over the whole budget that skips the steps after the finish (``lax.cond``), which reverse
+mode goes through too. The lap time is the finish-line crossing
+interpolated within its step, which is a differentiable function of the parameters.
 
 Failures are data (SPEC sec. 7): leaving the track (|offset| beyond the half width), spinning
 (|heading error| > 90 deg), and a non-finite state are flagged with the time and distance they
@@ -33,18 +36,34 @@ import jax
 import jax.numpy as jnp
 
 from diffveh import driver as drv
-from diffveh import envelope, integrate, resistance, suspension, tire, vehicle, wheel
+from diffveh import envelope, integrate, loop, metrics, resistance, suspension, tire, vehicle, wheel
 from diffveh import speed_profile as sp
+from diffveh.metrics import SPIN_HEADING_RAD, LapMetrics, Summary
 from diffveh.safe import smooth_abs, smooth_max
 from diffveh.track import Track, interpolate
-from diffveh.vehicle import VehicleParams, VehicleState
+from diffveh.vehicle import LoadGuess, VehicleParams, VehicleState
 
-#: Heading error beyond which the car counts as spun [rad].
-SPIN_HEADING_RAD = 0.5 * math.pi
-#: [m] temperature of the smooth (log-mean-exp) peak offset.
-PEAK_TAU_M = 0.02
-#: [m] smoothing width of the track-limit penalty's softplus.
-PENALTY_TAU_M = 0.05
+__all__ = [
+    "SPIN_HEADING_RAD",
+    "History",
+    "LapCarry",
+    "LapResult",
+    "LapState",
+    "SimConfig",
+    "Summary",
+    "controls",
+    "initial_state",
+    "lap_function",
+    "n_steps_for",
+    "reference_speed",
+    "simulate_lap",
+    "step",
+]
+
+#: Records per iteration of the early-exit loop (50 records = 500 steps = 1 s at the
+#: defaults): the exit test and, under ``vmap``, the select over the history buffers are
+#: paid once per block; a lap runs at most one block past its finish.
+BLOCK_RECORDS = 50
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +83,19 @@ class SimConfig:
             tyres' utilisation, has no step at a shift.
         checkpoint: ``jax.checkpoint`` each step, so reverse-mode gradients store one carry
             per step and recompute the step (no effect on forward runs).
+        early_exit: end the time loop when every lap of a ``vmap``-ed batch is done, a
+            ``while_loop`` over blocks of :data:`BLOCK_RECORDS` records (the batch path,
+            :data:`diffveh.batch.SWEEP_CONFIG`); forward mode (``jvp``) goes through it,
+            reverse mode does not. Default False: a ``scan`` over the step budget whose
+            steps after the finish are skipped by a ``lax.cond``, which works with every
+            transformation and costs a single lap (or a ``jacfwd``, whose tangents share
+            the primal's branch) next to nothing; under ``vmap`` over parameters the
+            ``cond`` becomes a select and the batch runs its whole budget.
+        jacking_passes: passes of the normal-load / jacking / compliance-steer fixed point
+            per model evaluation, warm-started from the previous step's solution; None: the
+            cold start of ``vehicle.n_jacking_iter`` passes (the SPEC's 10) at every
+            evaluation. Two warm passes give the same lap as ten cold ones within 1 N of
+            normal load (``tests/test_simulate.py``).
         vehicle: the vehicle model's static settings.
     """
 
@@ -73,12 +105,18 @@ class SimConfig:
     record_every: int = 10
     smooth_gear: bool = True
     checkpoint: bool = True
+    early_exit: bool = False
+    jacking_passes: int | None = 2
     vehicle: vehicle.VehicleConfig = vehicle.DEFAULT_CONFIG
 
     def __post_init__(self):
         integrate.IntegratorConfig(method=self.method, dt=self.dt)  # validates both
         if self.record_every < 1:
             raise ValueError(f"record_every: expected a positive integer, got {self.record_every}")
+        if self.jacking_passes is not None and self.jacking_passes < 1:
+            raise ValueError(
+                f"jacking_passes: expected a positive integer or None, got {self.jacking_passes}"
+            )
         if self.t_max is not None and not self.t_max > 0:
             raise ValueError(f"t_max: expected a positive time in s, got {self.t_max}")
 
@@ -103,26 +141,31 @@ class LapState:
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
-class LapResult:
-    """Time histories (leading axis: records) and the lap's summary.
+class History:
+    """A lap's time histories: one record every ``record_every`` steps (leading axis K; a
+    leading batch axis before it in a batch), frozen after the finish.
 
-    Histories (each (K,) or (K, 4), recorded every ``record_every`` steps, frozen after
-    the finish): ``t`` [s], ``s`` [m], ``x``, ``y`` [m] world position, ``offset`` [m],
-    ``heading_error`` [rad], ``steer`` [rad], ``pedal`` [-] (throttle > 0 > brake),
-    ``speed`` [m/s] forward speed u, ``v_target`` [m/s], ``lateral_velocity`` [m/s],
-    ``lateral_acceleration`` [m/s^2], ``yaw_rate`` [rad/s], ``roll`` [rad], ``pitch`` [rad],
-    ``fz`` (K, 4) [N], ``utilisation`` (K, 4) [-], ``gear`` [-] (1-based), ``off_track`` [bool],
-    ``active`` [bool] (before the finish).
-
-    Summary: ``lap_time`` [s] (interpolated finish crossing; ``t_max`` if not finished),
-    ``completed``, ``off_track``, ``off_track_s`` [m] (first distance off track, nan if never),
-    ``spun``, ``spin_s`` [m], ``non_finite``, ``rms_offset`` [m], ``max_abs_offset`` [m],
-    ``max_lateral_acceleration`` [m/s^2], ``max_utilisation`` [-], ``max_excess_offset`` [m]
-    (largest distance beyond a track edge, 0 if never), ``distance`` [m];
-    smooth versions for costs: ``smooth_max_offset`` [m] = tau log(mean(exp(|n| / tau)))
-    with tau = :data:`PEAK_TAU_M` (between the mean and the peak of |n|, within
-    tau log(N) of the peak), ``track_limit_penalty`` [m^2 s] = integral over the lap of
-    (tau_p softplus(excess / tau_p))^2 with tau_p = :data:`PENALTY_TAU_M`.
+    Attributes:
+        t: (K,) [s] time.
+        s: (K,) [m] distance along the track.
+        x: (K,) [m] world x of the mass centre.
+        y: (K,) [m] world y.
+        offset: (K,) [m] lateral offset, left positive.
+        heading_error: (K,) [rad] psi - psi_track.
+        steer: (K,) [rad] steering command (road-wheel angle before roll / compliance steer).
+        pedal: (K,) [-] throttle > 0 > brake.
+        speed: (K,) [m/s] forward speed u.
+        v_target: (K,) [m/s] the driver's target speed.
+        lateral_velocity: (K,) [m/s] v.
+        lateral_acceleration: (K,) [m/s^2].
+        yaw_rate: (K,) [rad/s] r.
+        roll: (K,) [rad] phi.
+        pitch: (K,) [rad] theta.
+        fz: (K, 4) [N] tyre normal loads.
+        utilisation: (K, 4) [-] tyre utilisation.
+        gear: (K,) [-] engaged gear (1-based).
+        off_track: (K,) [bool] the mass centre is beyond a track edge.
+        active: (K,) [bool] the record is before the finish (and the state finite).
     """
 
     t: jax.Array
@@ -143,23 +186,64 @@ class LapResult:
     fz: jax.Array
     utilisation: jax.Array
     gear: jax.Array
-    off_track_flag: jax.Array
-    active: jax.Array
-    lap_time: jax.Array
-    completed: jax.Array
     off_track: jax.Array
-    off_track_s: jax.Array
-    spun: jax.Array
-    spin_s: jax.Array
-    non_finite: jax.Array
-    rms_offset: jax.Array
-    max_abs_offset: jax.Array
-    max_lateral_acceleration: jax.Array
-    max_utilisation: jax.Array
-    max_excess_offset: jax.Array
-    smooth_max_offset: jax.Array
-    track_limit_penalty: jax.Array
-    distance: jax.Array
+    active: jax.Array
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class LapResult:
+    """A simulated lap: its :class:`History` and its :class:`~diffveh.metrics.Summary`.
+
+    The summary's fields read directly too (``res.lap_time`` is ``res.summary.lap_time``),
+    then the history's (``res.speed`` is ``res.history.speed``); ``res.off_track`` is the
+    summary's flag, the per-record one is ``res.history.off_track``.
+
+    Attributes:
+        history: the time histories.
+        summary: the lap's figures (lap time, flags, offsets, smooth cost terms).
+    """
+
+    history: History
+    summary: Summary
+
+    def __getattr__(self, name):
+        # only called for names that are not fields; guard the fields themselves so that a
+        # half-built object (unpickling, tree unflattening) cannot recurse
+        if name.startswith("__") or name in ("history", "summary"):
+            raise AttributeError(name)
+        for part in (self.summary, self.history):
+            if name in _FIELDS[type(part)]:
+                return getattr(part, name)
+        raise AttributeError(f"LapResult has no field {name!r}")
+
+
+_FIELDS = {cls: {f.name for f in dataclasses.fields(cls)} for cls in (History, Summary)}
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class LapCarry:
+    """What the time loop carries from step to step.
+
+    Attributes:
+        state: the integrated :class:`LapState`.
+        memory: the driver's :class:`~diffveh.driver.DriverState` (delay line, lag).
+        guess: the normal-load fixed point's warm start (:class:`~diffveh.vehicle.LoadGuess`).
+        i: () [-] int32 step index; the time is ``i dt`` (not a running sum, which drifts
+            by tens of ms over a lap in float32).
+        done: () [bool] finished (or frozen at a non-finite state).
+        metrics: the running :class:`~diffveh.metrics.LapMetrics`.
+        last: the last live record (one :class:`History` entry), repeated after the finish.
+    """
+
+    state: LapState
+    memory: drv.DriverState
+    guess: LoadGuess
+    i: jax.Array
+    done: jax.Array
+    metrics: LapMetrics
+    last: History
 
 
 def n_steps_for(track_or_length, config: SimConfig, limits=None, aggression=None) -> int:
@@ -283,26 +367,17 @@ def controls(
     return ctrl, steer, pedal, pv, memory
 
 
-def _step_with_aux(f, y, dt, method):
-    """One integrator step of ``f(y) -> (dy, aux)``; also returns ``aux`` at the start state.
-
-    Every scheme in :mod:`diffveh.integrate` evaluates its first stage at ``(y, t)`` first, so
-    the first call's ``aux`` (captured while tracing) is the outputs at the start of the step:
-    recording them costs no extra model evaluation.
-    """
-    first = []
-
-    def plain(yy, t):
-        dy, aux = f(yy)
-        if not first:
-            first.append(aux)
-        return dy
-
-    y_next = integrate.step(plain, y, 0.0, dt, method)
-    return y_next, first[0]
-
-
-def step(vehicle_params, driver, model, track, v_ref, state: LapState, memory, config: SimConfig):
+def step(
+    vehicle_params,
+    driver,
+    model,
+    track,
+    v_ref,
+    state: LapState,
+    memory,
+    guess: LoadGuess,
+    config: SimConfig,
+):
     """One time step: driver, then the vehicle model, then the integrator.
 
     Returns:
@@ -313,16 +388,22 @@ def step(vehicle_params, driver, model, track, v_ref, state: LapState, memory, c
     ctrl, steer, pedal, pv, memory = controls(
         vehicle_params, driver, model, track, v_ref, state, memory, config
     )
+    # the normal-load fixed point: a few passes from the last step's solution, or cold
+    if config.jacking_passes is None:
+        vcfg, start = config.vehicle, None
+    else:
+        vcfg = dataclasses.replace(config.vehicle, n_jacking_iter=config.jacking_passes)
+        start = guess
 
     # vehicle: loads, tyres, body forces and wheel spin; plus the track-relative pose
-    def rhs(y: LapState):
-        d_car, out = vehicle.evaluate(y.car, ctrl, vehicle_params, config.vehicle)
+    def rhs(y: LapState, t):
+        d_car, out = vehicle.evaluate(y.car, ctrl, vehicle_params, vcfg, start)
         kappa = interpolate(track, y.s).curvature
         s_dot, n_dot, dpsi_dot = _frenet_rates(y, d_car, kappa)
         return LapState(car=d_car, s=s_dot, n=n_dot, dpsi=dpsi_dot), out
 
-    # integrate: one fixed step of the chosen scheme
-    nxt, out = _step_with_aux(rhs, state, config.dt, config.method)
+    # integrate: one fixed step of the chosen scheme (outputs from its first stage)
+    nxt, out = integrate.step(rhs, state, 0.0, config.dt, config.method, has_aux=True)
     return nxt, out, steer, pedal, pv, memory
 
 
@@ -344,178 +425,155 @@ def reference_speed(track: Track, limits, aggression):
     return sp.speed_profile(track, limits)
 
 
-def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
-    v_ref = reference_speed(track, limits, driver.aggression)
-    length = track.length
-    dt = config.dt
-    # Start in the steady turn the driver aims for (its previewed curvature at s = 0).
+def _record(vehicle_params, c: LapCarry, t, out, steer, pedal, pv, excess) -> History:
+    """The history entry of the state at the start of a step (at time ``t``)."""
+    st = c.state
+    return History(
+        t=t,
+        s=st.s,
+        x=st.car.x,
+        y=st.car.y,
+        offset=st.n,
+        heading_error=st.dpsi,
+        steer=steer,
+        pedal=pedal,
+        speed=st.car.u,
+        v_target=pv.v_target,
+        lateral_velocity=st.car.v,
+        lateral_acceleration=out.ay,
+        yaw_rate=st.car.r,
+        roll=st.car.phi,
+        pitch=st.car.theta,
+        fz=out.fz,
+        utilisation=out.utilisation,
+        gear=vehicle.select_gear(vehicle_params, st.car.u) + 1,
+        off_track=excess > 0,
+        active=~c.done,
+    )
+
+
+def _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget) -> LapCarry:
+    """The carry at s = 0: in the steady turn the driver aims for (its previewed curvature
+    at the start), steering that command for as long as it remembers, with the normal-load
+    fixed point's cold solution as the first warm start."""
     pv0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0])
     state0 = initial_state(vehicle_params, track, v_ref[0], pv0.kappa_target)
-    # the driver's internal model of this car (fixed over the lap)
-    model = drv.internal_model(vehicle_params, driver.multipliers)
-    # ... who has been steering its present command for as long as it remembers (the start
-    # state is at s = 0 and speed v_ref[0], where pv0 was read)
     command0 = drv.lateral_control(
         driver, model, state0.n, state0.dpsi, state0.car.u, state0.car.r, pv0.kappa_target
     )
-    nan = jnp.full((), jnp.nan, dtype=state0.s.dtype)
+    memory0 = drv.initial_driver_state(command0, config.dt)
+    ctrl0 = controls(vehicle_params, driver, model, track, v_ref, state0, memory0, config)[0]
+    _, out0 = vehicle.evaluate(state0.car, ctrl0, vehicle_params, config.vehicle)
+    zero = jnp.zeros_like(state0.s)
+    c = LapCarry(
+        state=state0,
+        memory=memory0,
+        guess=vehicle.load_guess(out0),
+        i=jnp.zeros((), jnp.int32),
+        done=jnp.zeros((), bool),
+        metrics=metrics.init(jnp.full_like(zero, t_budget)),
+        last=None,
+    )
+    # the record layout, from one abstract evaluation (no computation; a step does not read
+    # the last record)
+    shapes = jax.eval_shape(
+        lambda c: _live_step(vehicle_params, driver, model, track, v_ref, config, c)[1], c
+    )
+    last = jax.tree_util.tree_map(lambda sd: jnp.zeros(sd.shape, sd.dtype), shapes)
+    return dataclasses.replace(c, last=last)
 
-    carry0 = {
-        "state": state0,
-        "memory": drv.initial_driver_state(command0, dt),
-        "t": jnp.zeros_like(state0.s),
-        "done": jnp.zeros((), bool),
-        "lap_time": jnp.full_like(state0.s, n_steps * dt),
-        "off_s": nan,
-        "spin_s": nan,
-        "non_finite": jnp.zeros((), bool),
-        "sum_n2": jnp.zeros_like(state0.s),
-        "count": jnp.zeros_like(state0.s),
-        "max_n": jnp.zeros_like(state0.s),
-        "max_ay": jnp.zeros_like(state0.s),
-        "max_util": jnp.zeros_like(state0.s),
-        "max_excess": jnp.zeros_like(state0.s),
-        # smooth cost accumulators (differentiable; see LapResult and diffveh.costs)
-        "lse_n": jnp.full_like(state0.s, -jnp.inf),
-        "penalty": jnp.zeros_like(state0.s),
-    }
 
-    def record_of(c, out, steer, pedal, pv, excess):
-        st = c["state"]
-        return {
-            "t": c["t"],
-            "s": st.s,
-            "x": st.car.x,
-            "y": st.car.y,
-            "offset": st.n,
-            "heading_error": st.dpsi,
-            "steer": steer,
-            "pedal": pedal,
-            "speed": st.car.u,
-            "v_target": pv.v_target,
-            "lateral_velocity": st.car.v,
-            "lateral_acceleration": out.ay,
-            "yaw_rate": st.car.r,
-            "roll": st.car.phi,
-            "pitch": st.car.theta,
-            "fz": out.fz,
-            "utilisation": out.utilisation,
-            "gear": vehicle.select_gear(vehicle_params, st.car.u) + 1,
-            "off_track": excess > 0,
-            "active": ~c["done"],
-        }
+def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c: LapCarry):
+    """One step before the finish: (next carry, the record of its start state)."""
+    st = c.state
+    nxt, out, steer, pedal, pv, memory = step(
+        vehicle_params, driver, model, track, v_ref, st, c.memory, c.guess, config
+    )
+    finite = _all_finite(nxt)
+    # a non-finite step freezes the lap at its last finite state (so a batch goes on)
+    nxt, memory = jax.tree_util.tree_map(
+        lambda a, b: jnp.where(finite, a, b), (nxt, memory), (st, c.memory)
+    )
+    guess = jax.tree_util.tree_map(
+        lambda a, b: jnp.where(finite, a, b), vehicle.load_guess(out), c.guess
+    )
+    tp = interpolate(track, st.s)
+    excess = jnp.maximum(st.n - tp.w_left, -st.n - tp.w_right)
+    length = track.length
+    crossed = (nxt.s >= length) & (st.s < length) & finite
+    frac = (length - st.s) / jnp.where(crossed, nxt.s - st.s, 1.0)
+    t = c.i.astype(st.s.dtype) * config.dt
+    rec = _record(vehicle_params, c, t, out, steer, pedal, pv, excess)
+    m = metrics.update(
+        c.metrics,
+        t=t,
+        dt=config.dt,
+        s=st.s,
+        n=st.n,
+        dpsi=st.dpsi,
+        excess=excess,
+        ay=out.ay,
+        utilisation=out.utilisation,
+        crossed=crossed,
+        frac=frac,
+        finite=finite,
+    )
+    c2 = LapCarry(
+        state=nxt,
+        memory=memory,
+        guess=guess,
+        i=c.i + 1,
+        done=c.done | crossed | ~finite,
+        metrics=m,
+        last=rec,
+    )
+    return c2, rec
 
-    def live_step(c):
-        st = c["state"]
-        nxt, out, steer, pedal, pv, memory = step(
-            vehicle_params, driver, model, track, v_ref, st, c["memory"], config
-        )
-        finite = _all_finite(nxt)
-        nxt, memory = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(finite, a, b), (nxt, memory), (st, c["memory"])
-        )
-        tp = interpolate(track, st.s)
-        excess = jnp.maximum(st.n - tp.w_left, -st.n - tp.w_right)
-        off_now = excess > 0
-        spin_now = jnp.abs(st.dpsi) > SPIN_HEADING_RAD
-        crossed = (nxt.s >= length) & (st.s < length) & finite
-        frac = (length - st.s) / jnp.where(crossed, nxt.s - st.s, 1.0)
-        c2 = dict(c)
-        c2["state"] = nxt
-        c2["memory"] = memory
-        c2["t"] = c["t"] + dt
-        c2["lap_time"] = jnp.where(crossed, c["t"] + frac * dt, c["lap_time"])
-        c2["done"] = c["done"] | crossed | ~finite
-        c2["non_finite"] = c["non_finite"] | ~finite
-        c2["off_s"] = jnp.where(off_now & jnp.isnan(c["off_s"]), st.s, c["off_s"])
-        c2["spin_s"] = jnp.where(spin_now & jnp.isnan(c["spin_s"]), st.s, c["spin_s"])
-        # Offset statistics weighted by the time each step spends before the finish line: the
-        # crossing step counts with its fraction, so RMS and smooth peak are continuous in
-        # the finish time (an integer step count jumps when the crossing moves a step).
-        weight = jnp.where(crossed, frac, 1.0)
-        c2["sum_n2"] = c["sum_n2"] + weight * st.n * st.n
-        c2["count"] = c["count"] + weight
-        c2["max_n"] = jnp.maximum(c["max_n"], jnp.abs(st.n))
-        c2["max_ay"] = jnp.maximum(c["max_ay"], jnp.abs(out.ay))
-        c2["max_util"] = jnp.maximum(c["max_util"], jnp.max(out.utilisation))
-        c2["max_excess"] = jnp.maximum(c["max_excess"], excess)
-        # running log-sum-exp of |n| / tau for the smooth peak offset
-        abs_n = smooth_abs(st.n, 1e-3) / PEAK_TAU_M
-        c2["lse_n"] = jnp.logaddexp(c["lse_n"], abs_n + jnp.log(weight + 1e-30))
-        # track-limit penalty: integral of a softplus excess squared [m^2 s]
-        soft = PENALTY_TAU_M * jax.nn.softplus(excess / PENALTY_TAU_M)
-        c2["penalty"] = c["penalty"] + soft * soft * dt
-        return c2, record_of(c, out, steer, pedal, pv, excess)
+
+def _frozen(c: LapCarry):
+    """After the finish (or a non-finite state, or past the budget): repeat the last record."""
+    return c, dataclasses.replace(c.last, active=jnp.zeros((), bool))
+
+
+def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
+    v_ref = reference_speed(track, limits, driver.aggression)
+    # the driver's internal model of this car (fixed over the lap)
+    model = drv.internal_model(vehicle_params, driver.multipliers)
+    t_budget = n_steps * config.dt
+    carry0 = _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget)
 
     def live(c):
-        c2, rec = live_step(c)
-        c2["last"] = rec
-        return c2, rec
-
-    def frozen(c):  # after the finish (or a non-finite state): repeat the last record
-        rec = dict(c["last"])
-        rec["active"] = jnp.zeros((), bool)
-        return c, rec
+        return _live_step(vehicle_params, driver, model, track, v_ref, config, c)
 
     def one(c, _):
-        return jax.lax.cond(c["done"], frozen, live, c)
+        return jax.lax.cond(c.done | (c.i >= n_steps), _frozen, live, c)
 
     if config.checkpoint:
         # reverse mode stores only each step's carry and recomputes the step (SPEC sec. 10:
         # 4.8x the forward time and < 1 GB instead of 12-20x and several GB)
         one = jax.checkpoint(one)
 
-    def chunk(c, _):
+    def chunk(c, _):  # one recording interval: keep the record of its first step
         c, recs = jax.lax.scan(one, c, None, length=config.record_every)
-        first = jax.tree_util.tree_map(lambda r: r[0], recs)
-        return c, first
+        return c, jax.tree_util.tree_map(lambda r: r[0], recs)
 
-    # the record layout, from one abstract evaluation (no computation)
-    carry0["last"] = jax.eval_shape(lambda c: live_step(c)[1], carry0)
-    carry0["last"] = jax.tree_util.tree_map(
-        lambda sd: jnp.zeros(sd.shape, sd.dtype), carry0["last"]
-    )
     n_records = n_steps // config.record_every
-    final, hist = jax.lax.scan(chunk, carry0, None, length=n_records)
-    completed = (final["lap_time"] < n_steps * dt) & ~final["non_finite"]
-    count = jnp.maximum(final["count"], 1.0)
-    return LapResult(
-        t=hist["t"],
-        s=hist["s"],
-        x=hist["x"],
-        y=hist["y"],
-        offset=hist["offset"],
-        heading_error=hist["heading_error"],
-        steer=hist["steer"],
-        pedal=hist["pedal"],
-        speed=hist["speed"],
-        v_target=hist["v_target"],
-        lateral_velocity=hist["lateral_velocity"],
-        lateral_acceleration=hist["lateral_acceleration"],
-        yaw_rate=hist["yaw_rate"],
-        roll=hist["roll"],
-        pitch=hist["pitch"],
-        fz=hist["fz"],
-        utilisation=hist["utilisation"],
-        gear=hist["gear"],
-        off_track_flag=hist["off_track"],
-        active=hist["active"],
-        lap_time=final["lap_time"],
-        completed=completed,
-        off_track=~jnp.isnan(final["off_s"]),
-        off_track_s=final["off_s"],
-        spun=~jnp.isnan(final["spin_s"]),
-        spin_s=final["spin_s"],
-        non_finite=final["non_finite"],
-        rms_offset=jnp.sqrt(final["sum_n2"] / count),
-        max_abs_offset=final["max_n"],
-        max_lateral_acceleration=final["max_ay"],
-        max_utilisation=final["max_util"],
-        max_excess_offset=final["max_excess"],
-        smooth_max_offset=PEAK_TAU_M * (final["lse_n"] - jnp.log(count)),
-        track_limit_penalty=final["penalty"],
-        distance=final["state"].s,
+    final, hist, n_run = loop.run(
+        chunk,
+        carry0,
+        n_records,
+        stop=lambda c: c.done,
+        early_exit=config.early_exit,
+        block=BLOCK_RECORDS,
     )
+    # records the loop never reached (it stopped early): the frozen last record
+    reached = jnp.arange(n_records) < n_run
+    frozen = _frozen(final)[1]
+    hist = jax.tree_util.tree_map(
+        lambda h, f: jnp.where(reached.reshape((-1,) + (1,) * (h.ndim - 1)), h, f), hist, frozen
+    )
+    summary = metrics.finalise(final.metrics, final.state.s, t_budget)
+    return LapResult(history=hist, summary=summary)
 
 
 _simulate_jit = jax.jit(_simulate, static_argnames=("config", "n_steps"))

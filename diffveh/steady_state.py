@@ -43,7 +43,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from diffveh import bicycle, integrate, resistance, vehicle
+from diffveh import bicycle, integrate, loop, resistance, vehicle
 from diffveh.safe import safe_norm, smooth_clip, smooth_relu
 from diffveh.suspension import GRAVITY_MPS2, per_wheel
 from diffveh.vehicle import Controls, VehicleParams, VehicleState
@@ -296,17 +296,15 @@ def _run(params, s0, cfg: SteadyStateConfig, n_records: int, stop_on_fail: bool,
     rhs = _rig_rhs(params, cfg, speed_fn)
     stepper = integrate.METHODS[cfg.method]
     dt = cfg.dt_s
-    template = _record(s0, jnp.asarray(0.0), params, cfg, speed_fn)
-    buffers = jax.tree_util.tree_map(
-        lambda a: jnp.full((n_records, *jnp.shape(a)), jnp.nan), template
-    )
 
-    def chunk(k, s):
+    def chunk(s, k):  # one recording interval, recorded at its end
         def one(i, s):
             t = (k * cfg.record_every + i) * dt
             return stepper(rhs, s, t, dt)
 
-        return jax.lax.fori_loop(0, cfg.record_every, one, s)
+        s = jax.lax.fori_loop(0, cfg.record_every, one, s)
+        t = (k + 1) * cfg.record_every * dt
+        return s, _record(s, t, params, cfg, speed_fn)
 
     def failed(s: _RigState):
         d, _ = _path_error(s.car, cfg.radius_m)
@@ -314,20 +312,13 @@ def _run(params, s0, cfg: SteadyStateConfig, n_records: int, stop_on_fail: bool,
         finite = jnp.all(jnp.isfinite(jnp.stack([s.car.u, s.car.v, s.car.r, d])))
         return (jnp.abs(d) > cfg.fail_offset_m) | (jnp.abs(beta) > cfg.fail_slip_rad) | ~finite
 
-    def cond(carry):
-        k, _, _, stop = carry
-        return (k < n_records) & ~stop
-
-    def body(carry):
-        k, s, buf, _ = carry
-        s = chunk(k, s)
-        t = (k + 1) * cfg.record_every * dt
-        rec = _record(s, t, params, cfg, speed_fn)
-        buf = jax.tree_util.tree_map(lambda b, r: b.at[k].set(r), buf, rec)
-        stop = failed(s) & stop_on_fail
-        return k + 1, s, buf, stop
-
-    k, s, buf, _ = jax.lax.while_loop(cond, body, (jnp.asarray(0), s0, buffers, jnp.asarray(False)))
+    s, buf, k = loop.run(
+        chunk,
+        s0,
+        n_records,
+        stop=lambda s: failed(s) & stop_on_fail,
+        fill=lambda sd: jnp.full(sd.shape, jnp.nan, sd.dtype),
+    )
     return s, buf, k
 
 

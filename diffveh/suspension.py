@@ -257,10 +257,12 @@ def solve_normal_loads(
     n_iter: int,
     fz_eps: float,
     aux_init=None,
+    f_jack_init=None,
 ):
     """Normal-load / lateral-force fixed point with jacking (SPEC section 3).
 
-    Starting from zero jacking force, ``n_iter`` passes of::
+    Starting from zero jacking force (or ``f_jack_init``, e.g. the previous time step's
+    solution: a warm start), ``n_iter`` passes of::
 
         Fz = smooth_relu(F_susp + F_jack);  Y = lateral_force_fn(Fz);  F_jack = -Y h_rc / y
 
@@ -278,6 +280,7 @@ def solve_normal_loads(
         n_iter: number of passes (static; 0 gives no jacking).
         fz_eps: [N] smoothing width of the wheel-lift clamp.
         aux_init: optional pytree, the starting value of the jointly iterated quantities.
+        f_jack_init: optional (4,) [N] starting jacking forces (default zero).
 
     Returns:
         ``(fz, f_jack)``: (4,) normal loads from the final jacking forces and those forces [N]
@@ -295,7 +298,8 @@ def solve_normal_loads(
             y = lateral_force_fn(fz)
         return jacking_forces(geom, y), aux
 
-    init = (jnp.zeros_like(f_susp), aux_init if with_aux else jnp.zeros(()))
+    f_jack0 = jnp.zeros_like(f_susp) if f_jack_init is None else f_jack_init
+    init = (f_jack0, aux_init if with_aux else jnp.zeros(()))
     f_jack, aux = jax.lax.fori_loop(0, n_iter, body, init)
     fz = normal_loads(f_susp, f_jack, fz_eps)
     return (fz, f_jack, aux) if with_aux else (fz, f_jack)

@@ -95,6 +95,7 @@ __all__ = [
     "GRAVITY_MPS2",
     "SUBSYSTEMS",
     "Controls",
+    "LoadGuess",
     "VehicleConfig",
     "VehicleOutputs",
     "VehicleParams",
@@ -106,6 +107,7 @@ __all__ = [
     "field_names",
     "full_pedal_forces",
     "get_field",
+    "load_guess",
     "outputs",
     "overturning_ratio",
     "pedal_torques",
@@ -407,11 +409,36 @@ def _tyre_forces(tp: tire.TireParams, slip_lat, slip_long, fz, shift_keep, cos_d
     return alpha, fx, fy, util, fx_body, fy_body
 
 
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class LoadGuess:
+    """Starting point of the normal-load / jacking / compliance-steer fixed point.
+
+    A time loop carries the previous evaluation's solution (:func:`load_guess`) so that each
+    step starts the fixed point near its answer (a warm start) and needs fewer passes.
+
+    Attributes:
+        f_jack: (4,) [N] jacking forces on the body.
+        fy_axles: (2,) [N] front and rear axle lateral tyre forces (wheel frames), the
+            compliance steer's input.
+    """
+
+    f_jack: jax.Array
+    fy_axles: jax.Array
+
+
+def load_guess(out: VehicleOutputs) -> LoadGuess:
+    """The :class:`LoadGuess` an evaluation's outputs give for the next one."""
+    fy = out.fy_tire
+    return LoadGuess(f_jack=out.f_jack, fy_axles=jnp.stack([fy[0] + fy[1], fy[2] + fy[3]]))
+
+
 def evaluate(
     state: VehicleState,
     controls: Controls,
     params: VehicleParams,
     config: VehicleConfig = DEFAULT_CONFIG,
+    guess: LoadGuess | None = None,
 ) -> tuple[VehicleState, VehicleOutputs]:
     """State derivative and diagnostic outputs of the 10-DOF model (module docstring).
 
@@ -420,6 +447,8 @@ def evaluate(
         controls: steer and per-wheel torques.
         params: vehicle parameters.
         config: static settings (hashable; static under ``jit``).
+        guess: optional warm start of the normal-load fixed point (default: zero jacking
+            force and axle forces, the cold start of ``config.n_jacking_iter`` passes).
 
     Returns:
         ``(d_state, outputs)``: the time derivative as a :class:`VehicleState` and the
@@ -502,7 +531,8 @@ def evaluate(
         lateral_force,
         config.n_jacking_iter,
         config.fz_eps_n,
-        aux_init=jnp.zeros(2, dtype=f_susp.dtype),
+        aux_init=jnp.zeros(2, dtype=f_susp.dtype) if guess is None else guess.fy_axles,
+        f_jack_init=None if guess is None else guess.f_jack,
     )
     (alpha, fx, fy, util, fx_b, fy_b), (d_lat, d_long), delta = tyres(fz, fy_axles)
 

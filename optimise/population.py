@@ -32,7 +32,6 @@ optimisation needs a valid lap to start from.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
@@ -45,7 +44,6 @@ import optax
 from diffveh import driver as drv
 from diffveh import presets, track_io
 from diffveh import speed_profile as sp
-from diffveh import vehicle as vehicle_mod
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import Space, current_values
 
@@ -228,10 +226,9 @@ class Study:
         ]
 
 
-#: The study's lap settings: :data:`~optimise.problem.GRAD_CONFIG` with 4 jacking passes
-#: instead of 10 (the same lap within 1 ms and loads within 1 N, tests/test_simulate.py; the
-#: study costs half as much).
-STUDY_CONFIG = dataclasses.replace(GRAD_CONFIG, vehicle=vehicle_mod.VehicleConfig(n_jacking_iter=4))
+#: The study's lap settings: :data:`~optimise.problem.GRAD_CONFIG` (2 warm-started jacking
+#: passes per step: the same lap as 10 cold ones within 1 ms and 1 N, tests/test_simulate.py).
+STUDY_CONFIG = GRAD_CONFIG
 
 
 def run_study(

@@ -166,7 +166,9 @@ class LapProblem:
                 ``space.size`` tangents).
         """
         if mode == "reverse":
-            return jax.value_and_grad(self.loss, has_aux=True)
+            # reverse mode does not go through an early-exit while_loop: scan the budget
+            scan = dataclasses.replace(self.config, early_exit=False)
+            return jax.value_and_grad(dataclasses.replace(self, config=scan).loss, has_aux=True)
         if mode == "forward":
 
             def fwd(x, car, driver, limits):

@@ -1,5 +1,6 @@
 """Lap simulation: tracking, failure flags, lap time, the no-recompile guarantee."""
 
+import dataclasses
 import math
 
 import jax
@@ -183,20 +184,64 @@ def test_vmap_over_driver_skill(car, stadium):
     assert float(batch[1]) == pytest.approx(float(one.lap_time), rel=1e-9)
 
 
-def test_four_jacking_iterations_give_the_same_lap(car, stadium):
-    """The faster 4-pass load loop (2x quicker laps) against the SPEC's 10 passes."""
+@pytest.mark.parametrize(
+    "passes, cold", [(4, True), (2, False)], ids=["4 cold passes", "2 warm passes (default)"]
+)
+def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
+    """The normal-load fixed point with 4 cold passes, or with the default 2 passes
+    warm-started from the previous step, against the SPEC's 10 cold passes: the same lap
+    within 1 ms, the same normal loads within 1 N at every record."""
     from diffveh import vehicle
 
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
     d = drv.make_driver(car)
-    r10 = simulate.simulate_lap(car, d, stadium, limits, FAST)
-    cfg4 = simulate.SimConfig(
-        dt=FAST.dt, method=FAST.method, vehicle=vehicle.VehicleConfig(n_jacking_iter=4)
+    ref = dataclasses.replace(FAST, jacking_passes=None)  # 10 cold passes
+    r10 = simulate.simulate_lap(car, d, stadium, limits, ref)
+    if cold:
+        cfg = dataclasses.replace(
+            ref, vehicle=vehicle.VehicleConfig(n_jacking_iter=passes), jacking_passes=None
+        )
+    else:
+        cfg = dataclasses.replace(FAST, jacking_passes=passes)
+    r = simulate.simulate_lap(car, d, stadium, limits, cfg)
+    assert float(r.lap_time) == pytest.approx(float(r10.lap_time), abs=1e-3)
+    assert float(r.max_abs_offset) == pytest.approx(float(r10.max_abs_offset), rel=1e-3)
+    np.testing.assert_allclose(r.history.fz, r10.history.fz, atol=1.0)  # N
+    # and the cold single pass does not (the test can fail)
+    one = dataclasses.replace(
+        ref, vehicle=vehicle.VehicleConfig(n_jacking_iter=1), jacking_passes=None
     )
-    r4 = simulate.simulate_lap(car, d, stadium, limits, cfg4)
-    assert float(r4.lap_time) == pytest.approx(float(r10.lap_time), abs=1e-3)
-    assert float(r4.max_abs_offset) == pytest.approx(float(r10.max_abs_offset), rel=1e-3)
-    np.testing.assert_allclose(r4.fz, r10.fz, atol=1.0)  # N
+    r1 = simulate.simulate_lap(car, d, stadium, limits, one)
+    assert np.max(np.abs(np.asarray(r1.history.fz) - np.asarray(r10.history.fz))) > 1.0
+
+
+def test_early_exit_and_full_scan_give_the_same_lap(car, stadium):
+    """The while_loop that ends at the finish and the scan over the whole step budget (the
+    reverse-mode path) give the same histories and summary, record for record."""
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    d = drv.make_driver(car)
+    fast = simulate.simulate_lap(
+        car, d, stadium, limits, dataclasses.replace(FAST, early_exit=True)
+    )
+    full = simulate.simulate_lap(car, d, stadium, limits, FAST)
+    assert bool(fast.completed)
+    for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(full), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-12)
+    # after the finish the records repeat the state of the crossing step, inactive
+    act = np.asarray(fast.history.active)
+    s = np.asarray(fast.history.s)
+    assert act[0] and not act[-1]
+    assert np.all(s[~act] == s[-1]) and s[act][-1] <= s[-1] < float(stadium.length)
+
+
+def test_lap_result_reads_summary_then_history(car, stadium):
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
+    res = simulate.simulate_lap(car, drv.make_driver(car), stadium, limits, FAST)
+    assert res.lap_time is res.summary.lap_time
+    assert res.speed is res.history.speed
+    assert res.off_track is res.summary.off_track
+    with pytest.raises(AttributeError, match="no field"):
+        _ = res.no_such_field
 
 
 @pytest.mark.slow
