@@ -74,7 +74,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from diffveh import bicycle
+from diffveh import bicycle, fastmath
 from diffveh.powertrain import smoothstep
 from diffveh.safe import smooth_clip, smooth_max
 from diffveh.track import Track, interpolate, periodic_interp
@@ -481,9 +481,8 @@ def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, k
         correction = 2.0 * driver.xi * driver.omega * us * tan_h + driver.omega**2 * d
         delta = wheelbase * kappa_target - k_us * correction + driver.kp * (kappa_target - r / us)
     elif driver.law == "heilmeier":
-        kappa_c = (
-            -(2.0 * driver.xi * driver.omega * us * jnp.sin(dpsi) + driver.omega**2 * d) / us**2
-        )
+        damping = 2.0 * driver.xi * driver.omega * us * fastmath.sin(dpsi)
+        kappa_c = -(damping + driver.omega**2 * d) / us**2
         kappa_ref = kappa_target + kappa_c
         delta = (wheelbase + k_us * us**2) * kappa_ref + driver.kp * (kappa_ref - r / us)
     else:  # "eom": the Windsor simulator's law; its lag is the steering-lag stage

@@ -36,7 +36,18 @@ import jax
 import jax.numpy as jnp
 
 from diffveh import driver as drv
-from diffveh import envelope, integrate, loop, metrics, resistance, suspension, tire, vehicle, wheel
+from diffveh import (
+    envelope,
+    fastmath,
+    integrate,
+    loop,
+    metrics,
+    resistance,
+    suspension,
+    tire,
+    vehicle,
+    wheel,
+)
 from diffveh import speed_profile as sp
 from diffveh.metrics import SPIN_HEADING_RAD, LapMetrics, Summary
 from diffveh.safe import smooth_abs, smooth_max
@@ -298,7 +309,7 @@ def initial_state(vehicle_params: VehicleParams, track: Track, v0, curvature=Non
 
 def _frenet_rates(state: LapState, d_car: VehicleState, kappa):
     """ds/dt, dn/dt, d(dpsi)/dt of the track-relative pose (module docstring)."""
-    c, s_ = jnp.cos(state.dpsi), jnp.sin(state.dpsi)
+    c, s_ = fastmath.cos(state.dpsi), fastmath.sin(state.dpsi)
     u, v = state.car.u, state.car.v
     # 1 - n kappa stays positive on track; bounded smoothly away from 0 far off it
     scale = smooth_max(1.0 - state.n * kappa, 0.1, 0.05)

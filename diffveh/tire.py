@@ -44,6 +44,12 @@ Smoothness (SPEC section 4: no raw abs/sign/max/where on a differentiated path):
   property of the formula, kept as published.
 
 Combined slip uses the normalised slip-vector ("similarity") method, see :func:`combined`.
+
+Speed: the formula's arctangents and sines (and those of the peak-slip solver) are the
+vectorisable :mod:`diffveh.fastmath` versions, accurate to about one ulp of the dtype (XLA
+CPU does not vectorise ``jnp.arctan``/``jnp.sin``: ~7.2 / ~4.5 ns per float32 element against
+~0.3 ns for vectorised code).
+``sin(2 atan(Fz / a4))`` in BCD is evaluated by the exact identity ``2 t / (1 + t^2)``.
 """
 
 from __future__ import annotations
@@ -59,6 +65,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from diffveh import fastmath
 from diffveh.safe import smooth_abs, smooth_max, smooth_min
 
 __all__ = [
@@ -262,7 +269,10 @@ def _lateral_curve(p: TireParams, fz, gamma) -> _Curve:
     abs_gamma = smooth_abs(gamma, _CAMBER_EPS_DEG)
 
     def bcd_at(f):  # BCD = a3 sin(2 atan(Fz/a4)) (1 - a5 |gamma|)
-        return p.a3 * jnp.sin(2.0 * jnp.arctan(f / p.a4)) * (1.0 - p.a5 * abs_gamma)
+        # sin(2 atan t) = 2 sin(atan t) cos(atan t) = 2 t / (1 + t^2), exactly (t = Fz / a4):
+        # no transcendentals, and 1 + t^2 >= 1.
+        t = f / p.a4
+        return p.a3 * (2.0 * t / (1.0 + t * t)) * (1.0 - p.a5 * abs_gamma)
 
     def d_at(f):  # D = (a1 Fz + a2) Fz
         return (p.a1 * f + p.a2) * f
@@ -303,7 +313,8 @@ def _longitudinal_curve(p: TireParams, fz) -> _Curve:
 
 def _shape(curve: _Curve, bx):
     """sin(C atan(Bx - E (Bx - atan Bx))) as a function of Bx: the normalised curve, odd."""
-    return jnp.sin(curve.c * jnp.arctan(bx - curve.e * (bx - jnp.arctan(bx))))
+    atan = fastmath.atan  # vectorisable, see the module docstring
+    return fastmath.sin(curve.c * atan(bx - curve.e * (bx - atan(bx))))
 
 
 def _peak_bx(curve: _Curve):
@@ -324,10 +335,11 @@ def _peak_bx(curve: _Curve):
     """
     c = smooth_max(curve.c, _C_MIN, _C_EPS)
     e = smooth_min(curve.e, _E_MAX, _E_EPS)
-    t = jnp.tan(0.5 * jnp.pi / c)
+    h = 0.5 * jnp.pi / c  # in (0, 1.54] for c >= 1.02: cos(h) >= 0.03, no division by ~0
+    t = fastmath.sin(h) / fastmath.cos(h)  # tan(pi / (2 C)), vectorisable
     y = smooth_max(t, (t - 0.5 * jnp.pi * e) / (1.0 - e), 1e-3)
     for _ in range(_NEWTON_ITERATIONS):  # fixed count, see docstring
-        g = (1.0 - e) * y + e * jnp.arctan(y) - t
+        g = (1.0 - e) * y + e * fastmath.atan(y) - t
         dg = (1.0 - e) + e / (1.0 + y * y)  # >= min(1 - E, 1) > 0
         y = y - g / dg
     return y

@@ -80,7 +80,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from diffveh import bicycle, powertrain, resistance, steering, suspension, tire, wheel
+from diffveh import bicycle, fastmath, powertrain, resistance, steering, suspension, tire, wheel
 from diffveh import brakes as brakes_mod
 from diffveh.brakes import BrakeParams
 from diffveh.powertrain import PowertrainParams
@@ -397,7 +397,7 @@ def _tyre_forces(tp: tire.TireParams, slip_lat, slip_long, fz, shift_keep, cos_d
     (``a9 Fz + a10`` [deg], ``b9 Fz + b10`` [%], Fz in kN).
     """
     side = suspension.per_wheel(1.0, 1.0, left_right_sign=True).astype(fz.dtype)
-    alpha = jnp.arctan(slip_lat)
+    alpha = fastmath.atan(slip_lat)
     fz_kn = 1e-3 * fz
     sh_y = (tp.a9 * fz_kn + tp.a10) / _DEG  # [rad]
     sh_x = (tp.b9 * fz_kn + tp.b10) * 1e-2  # [-]
@@ -467,9 +467,10 @@ def evaluate(
     tp = wheel.axle_tire(wh)
 
     # Shared trigonometry of the attitude, once per evaluation (SPEC section 10).
-    s_phi, c_phi = jnp.sin(state.phi), jnp.cos(state.phi)
-    s_th, c_th = jnp.sin(state.theta), jnp.cos(state.theta)
-    s_psi, c_psi = jnp.sin(state.psi), jnp.cos(state.psi)
+    # (vectorisable sin / cos: XLA's CPU backend does not vectorise jnp.sin, diffveh.fastmath)
+    s_phi, c_phi = fastmath.sin(state.phi), fastmath.cos(state.phi)
+    s_th, c_th = fastmath.sin(state.theta), fastmath.cos(state.theta)
+    s_psi, c_psi = fastmath.sin(state.psi), fastmath.cos(state.psi)
 
     # Euler kinematics, thesis 2.55 (roll-pitch-yaw).
     yaw_part = state.q * s_phi + state.r * c_phi
@@ -498,8 +499,10 @@ def evaluate(
         d_front, d_rear = steering.road_wheel_angles(
             params.steering, controls.steer, state.phi, fy_axles[0], fy_axles[1]
         )
-        sin_d = suspension.per_wheel(jnp.sin(d_front), jnp.sin(d_rear))
-        cos_d = suspension.per_wheel(jnp.cos(d_front), jnp.cos(d_rear))
+        d_axles = jnp.stack([d_front, d_rear])
+        s_ax, c_ax = fastmath.sin(d_axles), fastmath.cos(d_axles)
+        sin_d = suspension.per_wheel(s_ax[0], s_ax[1])
+        cos_d = suspension.per_wheel(c_ax[0], c_ax[1])
         vx_w = cos_d * vx_b + sin_d * vy_b  # 2.52: wheel frames
         vy_w = -sin_d * vx_b + cos_d * vy_b
         v_abs = smooth_abs(vx_w, config.slip_v_eps_mps)
