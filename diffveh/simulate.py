@@ -465,21 +465,20 @@ def _record(vehicle_params, c: LapCarry, t, out, steer, pedal, pv, excess) -> Hi
 
 def _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget) -> LapCarry:
     """The carry at s = 0: in the steady turn the driver aims for (its previewed curvature
-    at the start), steering that command for as long as it remembers, with the normal-load
-    fixed point's cold solution as the first warm start."""
+    at the start), steering that command for as long as it remembers, with the linear
+    steady turn's loads as the first warm start (no tyre evaluation here: one copy of the
+    model in the compiled lap)."""
     pv0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0])
     state0 = initial_state(vehicle_params, track, v_ref[0], pv0.kappa_target)
     command0 = drv.lateral_control(
         driver, model, state0.n, state0.dpsi, state0.car.u, state0.car.r, pv0.kappa_target
     )
     memory0 = drv.initial_driver_state(command0, config.dt)
-    ctrl0 = controls(vehicle_params, driver, model, track, v_ref, state0, memory0, config)[0]
-    _, out0 = vehicle.evaluate(state0.car, ctrl0, vehicle_params, config.vehicle)
     zero = jnp.zeros_like(state0.s)
     c = LapCarry(
         state=state0,
         memory=memory0,
-        guess=vehicle.load_guess(out0),
+        guess=vehicle.steady_load_guess(vehicle_params, v_ref[0], pv0.kappa_target),
         i=jnp.zeros((), jnp.int32),
         done=jnp.zeros((), bool),
         metrics=metrics.init(jnp.full_like(zero, t_budget)),

@@ -63,6 +63,7 @@ __all__ = [
     "roll_axis_height",
     "roll_gradient",
     "solve_normal_loads",
+    "solve_normal_loads_and_forces",
     "spring_roll_stiffness",
     "static_corner_loads",
     "static_preload",
@@ -303,6 +304,47 @@ def solve_normal_loads(
     f_jack, aux = jax.lax.fori_loop(0, n_iter, body, init)
     fz = normal_loads(f_susp, f_jack, fz_eps)
     return (fz, f_jack, aux) if with_aux else (fz, f_jack)
+
+
+def solve_normal_loads_and_forces(
+    geom: CornerGeometry,
+    f_susp,
+    tyre_fn: Callable,
+    n_iter: int,
+    fz_eps: float,
+    aux_init,
+    f_jack_init=None,
+):
+    """:func:`solve_normal_loads` with the final tyre evaluation as the loop's last pass.
+
+    ``tyre_fn(fz, aux) -> (lateral_force_body, aux, outputs)`` runs ``n_iter + 1`` times in
+    one rolled ``fori_loop``; the last pass's ``outputs`` are the tyres at the loads of the
+    ``n_iter``-th jacking forces, exactly what :func:`solve_normal_loads` followed by one more
+    tyre evaluation gives, with the tyre code compiled once instead of twice (the loop body
+    and the evaluation after it).
+
+    Args:
+        geom, f_susp, n_iter, fz_eps, aux_init, f_jack_init: as :func:`solve_normal_loads`.
+        tyre_fn: the tyres at given loads and jointly iterated quantities, see above.
+
+    Returns:
+        ``(fz, f_jack, aux, outputs)``: the loads of the final jacking forces, those forces
+        [N], the jointly iterated quantities they were evaluated with, and ``tyre_fn``'s
+        outputs there.
+    """
+    f_jack0 = jnp.zeros_like(f_susp) if f_jack_init is None else f_jack_init
+    shapes = jax.eval_shape(tyre_fn, f_susp, aux_init)[2]
+    out0 = jax.tree_util.tree_map(lambda sd: jnp.zeros(sd.shape, sd.dtype), shapes)
+
+    def body(_, carry):
+        f_jack, _, aux, _ = carry
+        fz = normal_loads(f_susp, f_jack, fz_eps)
+        y, aux_next, out = tyre_fn(fz, aux)
+        return jacking_forces(geom, y), f_jack, aux_next, (fz, aux, out)
+
+    init = (f_jack0, f_jack0, aux_init, (f_susp, aux_init, out0))
+    _, f_jack, _, (fz, aux, out) = jax.lax.fori_loop(0, n_iter + 1, body, init)
+    return fz, f_jack, aux, out
 
 
 def spring_roll_stiffness(params: SuspensionParams):

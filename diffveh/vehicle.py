@@ -118,6 +118,7 @@ __all__ = [
     "select_gear",
     "static_state",
     "steady_cornering_state",
+    "steady_load_guess",
     "weight_front_share",
     "wheelbase",
     "with_roll_front_share",
@@ -521,23 +522,24 @@ def evaluate(
         )
         return forces, (d_lat, d_long), suspension.per_wheel(d_front, d_rear)
 
-    def lateral_force(fz, fy_axles):
-        forces = tyres(fz, fy_axles)[0]
+    def tyres_and_side_forces(fz, fy_axles):
+        forces, rates, delta = tyres(fz, fy_axles)
         fy = forces[2]
-        return forces[5], jnp.stack([fy[0] + fy[1], fy[2] + fy[3]])
+        fy_next = jnp.stack([fy[0] + fy[1], fy[2] + fy[3]])
+        return forces[5], fy_next, (forces, rates, delta)
 
     # Normal loads with jacking, iterated jointly with the compliance steer (rolled
-    # fori_loop), then the tyres once more at the converged loads and angles.
-    fz, f_jack, fy_axles = suspension.solve_normal_loads(
+    # fori_loop), the tyres' last pass at the converged loads and angles.
+    fz, f_jack, _, tyre_out = suspension.solve_normal_loads_and_forces(
         geom,
         f_susp,
-        lateral_force,
+        tyres_and_side_forces,
         config.n_jacking_iter,
         config.fz_eps_n,
         aux_init=jnp.zeros(2, dtype=f_susp.dtype) if guess is None else guess.fy_axles,
         f_jack_init=None if guess is None else guess.f_jack,
     )
-    (alpha, fx, fy, util, fx_b, fy_b), (d_lat, d_long), delta = tyres(fz, fy_axles)
+    (alpha, fx, fy, util, fx_b, fy_b), (d_lat, d_long), delta = tyre_out
 
     # Resistances (may be zero).
     sum_fz = jnp.sum(fz)
@@ -681,6 +683,25 @@ def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> Vehic
         phi=phi,
         slip_lat=suspension.per_wheel(slip_front, slip_rear),
     )
+
+
+def steady_load_guess(params: VehicleParams, speed_mps, curvature) -> LoadGuess:
+    """The :class:`LoadGuess` of the linear steady turn of :func:`steady_cornering_state`:
+    axle side forces ``m a_y b / L`` and ``m a_y a / L``, split equally between the wheels,
+    and the jacking forces they give. A first warm start without a tyre evaluation (a time
+    loop then refines it step by step).
+
+    Example:
+        >>> from diffveh.presets import default_car
+        >>> g = steady_load_guess(default_car(), 20.0, 0.01)
+    """
+    ay = speed_mps * speed_mps * curvature
+    length = wheelbase(params)
+    y_front = params.mass * ay * params.b / length
+    y_rear = params.mass * ay * params.a / length
+    geom = suspension.corner_geometry(params.suspension, params.mass, params.a, params.b)
+    f_jack = suspension.jacking_forces(geom, suspension.per_wheel(0.5 * y_front, 0.5 * y_rear))
+    return LoadGuess(f_jack=f_jack, fy_axles=jnp.stack([y_front, y_rear]))
 
 
 def static_state(params: VehicleParams, speed_mps=0.0) -> VehicleState:

@@ -295,7 +295,8 @@ def test_jacking_fixed_point_is_converged_after_ten_passes(steady_turns, car):
 
 def test_jacking_loop_is_rolled_not_unrolled(car):
     """The jaxpr holds one rolled loop (fori_loop with static bounds lowers to a scan of
-    length n) whose body does not grow with the number of passes."""
+    length n + 1: n jacking passes and the final tyre evaluation as its last pass) whose
+    body does not grow with the number of passes."""
     s = V.static_state(car, 20.0)
     c = V.Controls.straight(0.02)
 
@@ -304,7 +305,7 @@ def test_jacking_loop_is_rolled_not_unrolled(car):
         return str(jax.make_jaxpr(lambda s: V.derivatives(s, c, car, cfg))(s))
 
     t10, t30 = jaxpr_text(10), jaxpr_text(30)
-    assert "length=10" in t10 and "length=30" in t30
+    assert "length=11" in t10 and "length=31" in t30
     assert ("scan[" in t10) or ("while[" in t10)
     assert abs(len(t10) - len(t30)) < 10  # only the loop length differs
 
