@@ -46,7 +46,9 @@ from diffveh import speed_profile as sp
 from diffveh.track import Track
 
 #: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records.
-SWEEP_CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+#: The batch's lap settings: Euler at 2 ms, coarse records, and the early exit (the batch ends
+#: with its slowest lap, not at the step budget; sweeps are not reverse-differentiated).
+SWEEP_CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, early_exit=True)
 _DEFAULT_LIMITS = sp.SpeedProfileParams()
 
 
@@ -238,6 +240,7 @@ def batched_laps(
     n_pad = (-b) % n_dev  # pad to whole slices per device by repeating the last point
     values = np.concatenate([values, np.repeat(values[-1:], n_pad, axis=0)], axis=0)
     skills = np.concatenate([np.asarray(skills), np.repeat(np.asarray(skills)[-1:], n_pad)])
+    values, skills = devices.put_batched(mesh, values, skills)  # global arrays if multi-process
     replicated = NamedSharding(mesh, PartitionSpec())
     split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
     f = jax.jit(
@@ -255,7 +258,9 @@ def batched_laps(
     t_compile = time.perf_counter() - t0
     _say(f"compiled in {t_compile:.1f} s; running {b} laps...", progress)
     t0 = time.perf_counter()
-    res, extra = jax.block_until_ready(compiled(car, driver, limits, values, skills))
+    res, extra = devices.gather(
+        jax.block_until_ready(compiled(car, driver, limits, values, skills))
+    )
     t_run = time.perf_counter() - t0
     res, extra = jax.tree_util.tree_map(lambda y: y[:b], (res, extra))
     _say(

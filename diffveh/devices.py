@@ -12,7 +12,11 @@ set ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` before JAX starts. On
 machine the same code shards over the GPUs (``jax.devices()`` lists them). Across several
 hosts, call ``jax.distributed.initialize()`` on every host first: ``jax.devices()`` then lists
 the devices of all hosts and :func:`batch_mesh` spans them (each host must run the same
-program; see the JAX multi-process documentation).
+program; see the JAX multi-process documentation and :mod:`diffveh.distributed`). On such a
+multi-process mesh :func:`put_batched` turns the (identical) host copies of the batched inputs
+into global arrays and :func:`gather` brings every process's slice of the results back to
+every process (``multihost_utils.process_allgather``); on one process both leave the arrays
+as they are.
 
 Example:
     >>> run = sharded(lambda a, x: a * x, n_shared=1)
@@ -26,6 +30,7 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 BATCH_AXIS = "batch"
@@ -35,6 +40,43 @@ def batch_mesh(devices=None) -> Mesh:
     """A 1-D mesh named ``"batch"`` over ``devices`` (all of ``jax.devices()`` by default)."""
     devs = jax.devices() if devices is None else list(devices)
     return Mesh(np.array(devs), (BATCH_AXIS,))
+
+
+def put_batched(mesh: Mesh, *arrays):
+    """Host arrays -> arrays split along their leading axis over ``mesh``.
+
+    On a single-process mesh the arrays are returned as they are (``jax.jit`` places them).
+    On a multi-process mesh (after ``jax.distributed.initialize``) every process must hold
+    the same full arrays; each becomes one global ``jax.Array`` of which this process
+    stores only the slices of its own devices (``jax.make_array_from_callback``). The
+    leading size must divide by the mesh size (pad first).
+
+    Returns:
+        The arrays, in order (a tuple).
+    """
+    if not mesh.is_multi_process:
+        return arrays
+    split = NamedSharding(mesh, PartitionSpec(BATCH_AXIS))
+    out = []
+    for x in arrays:
+        x = np.asarray(x)
+        x = x.astype(jax.dtypes.canonicalize_dtype(x.dtype), copy=False)
+        out.append(jax.make_array_from_callback(x.shape, split, lambda idx, x=x: x[idx]))
+    return tuple(out)
+
+
+def gather(tree):
+    """Every leaf of ``tree`` in full on every process (host ``numpy`` arrays).
+
+    Leaves that span several processes (global arrays sharded over a multi-process mesh)
+    are all-gathered with ``jax.experimental.multihost_utils.process_allgather`` (every
+    process must call this, in the same order); a tree with no such leaf is returned as it
+    is, so single-process results stay ``jax.Array``.
+    """
+    leaves = jax.tree_util.tree_leaves(tree)
+    if all(not isinstance(y, jax.Array) or y.is_fully_addressable for y in leaves):
+        return tree
+    return multihost_utils.process_allgather(tree, tiled=True)
 
 
 def _pad(x, n_pad):
