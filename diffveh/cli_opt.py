@@ -205,9 +205,9 @@ def register(subparsers) -> None:
         "--grad-mode",
         default=None,
         choices=["reverse", "forward"],
-        help="forward (jax.jacfwd, one pass with a tangent per parameter; default: 2x a lap "
-        "for 7 parameters) or reverse (jax.value_and_grad, checkpointed; 3x a lap without the "
-        "speed-profile limits, 8x with them)",
+        help="forward (jax.jacfwd, one pass with a tangent per parameter; the default: ~6x a "
+        "lap for 7 parameters) or reverse (jax.value_and_grad, checkpointed; ~20x a lap with "
+        "the speed-profile limits; docs/performance.md)",
     )
     p.add_argument("--out", required=True, help="new output folder (refused if it has results)")
     p.add_argument("--resume", metavar="DIR", help="continue the optimisation saved in DIR")

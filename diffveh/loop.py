@@ -11,8 +11,8 @@ one record. :func:`run` strings the chunks together in *blocks* of ``block`` chu
   is, or harmlessly frozen). Blocks of several chunks amortise that select over the
   history buffers. Differentiable in forward mode (``jvp``); reverse mode does not
   go through a ``while_loop``.
-* ``early_exit=False``: a ``lax.scan`` over every block (reverse-mode differentiable; the
-  caller checkpoints its steps).
+* ``early_exit=False``: one ``lax.scan`` over every chunk (reverse-mode differentiable; the
+  caller checkpoints its steps; ``block`` is not used).
 
 Records are written into preallocated ``(n_records, ...)`` buffers (``dynamic_update_slice``
 at the block's index, in place); records the run never reached are left as ``fill``
@@ -86,11 +86,8 @@ def run(
         c, recs = jax.lax.scan(inner, c, jnp.arange(block, dtype=jnp.int32))
         return c, recs
 
-    if not early_exit:
-        carry, recs = jax.lax.scan(one_block, carry0, jnp.arange(n_blocks, dtype=jnp.int32))
-        recs = jax.tree_util.tree_map(
-            lambda r: r.reshape((n_blocks * block, *r.shape[2:]))[:n_records], recs
-        )
+    if not early_exit:  # one flat scan (no blocks, no guard): the leanest for reverse mode
+        carry, recs = jax.lax.scan(chunk, carry0, jnp.arange(n_records, dtype=jnp.int32))
         return carry, recs, jnp.asarray(n_records, jnp.int32)
 
     stop = (lambda c: jnp.zeros((), bool)) if stop is None else stop
