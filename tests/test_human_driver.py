@@ -68,7 +68,9 @@ def test_delay_gradient_matches_central_differences(car, stadium):
 @pytest.mark.slow
 def test_zero_delay_reproduces_the_laps_before_the_human_driver(car):
     trk, _ = track_io.load_track("windsor_f463")
-    cfg = simulate.SimConfig(dt=2e-3, method="euler")
+    # the settings of those laps: 10 cold jacking passes (the warm-started default gives the
+    # same lap within 1 ms, tests/test_lap_regression.py, but not to 1e-9 s)
+    cfg = simulate.SimConfig(dt=2e-3, method="euler", jacking_passes=None)
     res = simulate.simulate_lap(car, drv.make_driver(car, profile="machine"), trk, None, cfg)
     assert float(res.lap_time) == pytest.approx(LAP_TIME_BEFORE_S, abs=1e-9)
     assert float(res.rms_offset) == pytest.approx(RMS_OFFSET_BEFORE_M, rel=1e-9)
