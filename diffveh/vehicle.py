@@ -666,9 +666,7 @@ def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> Vehic
     u = car.u
     r = u * curvature
     ay = u * r
-    length = wheelbase(params)
-    y_front = params.mass * ay * params.b / length
-    y_rear = params.mass * ay * params.a / length
+    y_front, y_rear = _steady_axle_forces(params, ay)
     c_front, c_rear = bicycle.tyre_cornering_stiffness(params)
     phi = roll_gradient(params) * ay
     st = params.steering
@@ -685,6 +683,13 @@ def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> Vehic
     )
 
 
+def _steady_axle_forces(params: VehicleParams, ay):
+    """() [N] front and rear axle side forces of a steady turn at ``ay`` [m/s^2]: each axle's
+    static share of ``m a_y`` (front ``b / L``, rear ``a / L``)."""
+    length = wheelbase(params)
+    return params.mass * ay * params.b / length, params.mass * ay * params.a / length
+
+
 def steady_load_guess(params: VehicleParams, speed_mps, curvature) -> LoadGuess:
     """The :class:`LoadGuess` of the linear steady turn of :func:`steady_cornering_state`:
     axle side forces ``m a_y b / L`` and ``m a_y a / L``, split equally between the wheels,
@@ -695,10 +700,7 @@ def steady_load_guess(params: VehicleParams, speed_mps, curvature) -> LoadGuess:
         >>> from diffveh.presets import default_car
         >>> g = steady_load_guess(default_car(), 20.0, 0.01)
     """
-    ay = speed_mps * speed_mps * curvature
-    length = wheelbase(params)
-    y_front = params.mass * ay * params.b / length
-    y_rear = params.mass * ay * params.a / length
+    y_front, y_rear = _steady_axle_forces(params, speed_mps * speed_mps * curvature)
     geom = suspension.corner_geometry(params.suspension, params.mass, params.a, params.b)
     f_jack = suspension.jacking_forces(geom, suspension.per_wheel(0.5 * y_front, 0.5 * y_rear))
     return LoadGuess(f_jack=f_jack, fy_axles=jnp.stack([y_front, y_rear]))
