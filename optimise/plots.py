@@ -2,15 +2,9 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-
-def close(fig) -> None:
-    plt.close(fig)
+from diffveh.plot import subplots
 
 
 def convergence_figure(results: dict):
@@ -34,7 +28,7 @@ def convergence_figure(results: dict):
         ],
         dtype=bool,
     )
-    fig, axes = plt.subplots(3, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
+    fig, axes = subplots(3, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
     ax = axes[0]
     ax.plot(steps, cost, "-o", ms=3, label="cost")
     if (~valid).any():
@@ -72,7 +66,7 @@ def convergence_figure(results: dict):
 def study_figures(result: dict):
     """(convergence, brute force) figures of a setup-versus-driver study
     (:func:`optimise.population.run_study`)."""
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    fig, ax = subplots(figsize=(7, 4), constrained_layout=True)
     for p, hist in result["history"].items():
         ax.plot([h["step"] for h in hist], [h["cost"] for h in hist], "o-", ms=3, label=p)
     rh = result["robust"]["history"]
@@ -83,7 +77,7 @@ def study_figures(result: dict):
     ax.legend()
     ax.set_title(f"{result['track']}: optimisation per profile")
     conv = fig
-    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    fig, ax = subplots(figsize=(7, 4), constrained_layout=True)
     for p, bf in result["brute_force"].items():
         costs = [lap["cost"] if lap["valid"] else float("nan") for lap in bf["laps"]]
         (line,) = ax.plot(bf["shares"], costs, "o-", label=p)

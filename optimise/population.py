@@ -1,6 +1,6 @@
 """The setup-versus-driver study: the optimal setup per driver profile, and one robust setup.
 
-For each human profile (:data:`diffveh.driver.HUMAN_PROFILES`: ``machine``, ``expert``,
+For each human profile (:data:`diffveh.driving.driver.HUMAN_PROFILES`: ``machine``, ``expert``,
 ``average``, ``novice``) the balance levers of the car (:data:`LEVERS`) and the driver's gains
 (:data:`GAINS`) are optimised by gradient through whole laps (optax Adam on the sigmoid
 reparametrisation of the documented box, forward-mode gradients). All profiles optimise in
@@ -18,7 +18,7 @@ Then:
 * **cross costs**: every profile driving every profile's optimal setup (with its own gains),
   and the robust setup.
 
-The objective is :func:`diffveh.costs.objective` (lap time + 10 s/m RMS offset + 1000 x the
+The objective is :func:`diffveh.sim.costs.objective` (lap time + 10 s/m RMS offset + 1000 x the
 track-limit penalty), the same as ``diffveh optimise``. A lap that leaves the track, spins or
 does not finish is not *valid*; the best point of an optimisation is its lowest-cost valid one.
 
@@ -41,9 +41,9 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from diffveh import driver as drv
-from diffveh import presets, track_io
-from diffveh import speed_profile as sp
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.io import presets, track_io
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import Space, current_values
 

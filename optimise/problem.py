@@ -8,7 +8,7 @@ driver skill:
 
 * :meth:`LapProblem.lap` ``(x, car, driver, limits) -> LapResult``;
 * :meth:`LapProblem.loss` ``(x, car, driver, limits) -> (cost, summary)`` with the weighted
-  objective of :func:`diffveh.costs.objective` and a dict of scalar lap figures;
+  objective of :func:`diffveh.sim.costs.objective` and a dict of scalar lap figures;
 * :meth:`LapProblem.value_and_grad` ``(mode)``: reverse mode (``jax.value_and_grad``; with the
   per-step ``jax.checkpoint`` of the config its memory stays below 1 GB on a 2.5 km lap) or
   forward mode (``jax.jacfwd``, all tangents in one pass).
@@ -24,10 +24,11 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 
-from diffveh import costs, envelope, simulate, vehicle
-from diffveh import driver as drv
-from diffveh import speed_profile as sp
-from diffveh.track import Track
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving.track import Track
+from diffveh.model import envelope, vehicle
+from diffveh.sim import costs, simulate
 from optimise import space as sp_space
 from optimise.space import Space
 
@@ -54,7 +55,7 @@ SUMMARY_FIELDS = (
 )
 
 GRAD_MODES = ("reverse", "forward")
-#: The default objective weights (:class:`diffveh.costs.CostWeights`).
+#: The default objective weights (:class:`diffveh.sim.costs.CostWeights`).
 DEFAULT_WEIGHTS = costs.CostWeights()
 
 
@@ -109,7 +110,7 @@ class LapProblem:
     ) -> LapProblem:
         """The problem of moving ``names`` within their documented bounds for ``car``.
 
-        ``n_steps`` defaults to :func:`diffveh.simulate.n_steps_for` at :func:`slowest_limits`.
+        ``n_steps`` defaults to :func:`diffveh.sim.simulate.n_steps_for` at :func:`slowest_limits`.
         With ``envelope_config`` every lap drives on the QSS profile of the car being
         optimised (its envelope is recomputed from the moved parameters inside the
         differentiated lap, so the target speed follows the setup); ``aggression`` is the
@@ -197,5 +198,5 @@ class LapProblem:
 
 
 def default_driver(car, skill: float = 1.0) -> drv.DriverParams:
-    """The default driver (gains :data:`diffveh.driver.DEFAULT_GAINS`) of a given skill."""
+    """The default driver (gains :data:`diffveh.driving.driver.DEFAULT_GAINS`) of a given skill."""
     return drv.make_driver(car, skill=skill)

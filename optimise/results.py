@@ -18,8 +18,8 @@ Layout (``format`` = :data:`FORMAT`)::
       "files": {"convergence_plot": ..., "before_plot": ..., "after_plot": ...}
     }
 
-``lap`` summaries have the keys of ``diffveh lap --json`` (:func:`diffveh.report.lap_summary`);
-history entries use the :class:`~diffveh.simulate.LapResult` names in SI units (``lap_time``
+``lap`` summaries have the keys of ``diffveh lap --json`` (:func:`diffveh.io.report.lap_summary`);
+history entries use the :class:`~diffveh.sim.simulate.LapResult` names in SI units (``lap_time``
 [s], ``rms_offset`` [m], ...). ``results.json`` is written once (at the end, or on Ctrl-C) and
 never overwritten; ``checkpoint.json`` beside it is the same content rewritten atomically
 every few steps while the run goes on (a new run refuses a folder that has either).
@@ -32,7 +32,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from diffveh.output import write_new_json
+from diffveh.io.output import write_new_json
 
 FORMAT = "diffveh-optimise/1"
 RESULTS = "results.json"

@@ -24,9 +24,11 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from diffveh import costs, envelope, params_io, report, simulate, track_io
-from diffveh import driver as drv
-from diffveh import speed_profile as sp
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.io import params_io, report, track_io
+from diffveh.model import envelope
+from diffveh.sim import costs, simulate
 from optimise import results as rio
 from optimise.adam import Adam, OptRun, is_valid_lap
 from optimise.problem import DEFAULT_WEIGHTS, GRAD_CONFIG, GRAD_MODES, LapProblem
@@ -68,8 +70,9 @@ class SetupOptimiser:
         track: the processed track.
         car: the base vehicle.
         limits: base speed-profile limits (those not optimised stay at these).
-        gains: base driver gains (defaults of :func:`diffveh.driver.make_driver` overridden).
-        driver_profile: the driver's profile name (:data:`diffveh.driver.PROFILES`).
+        gains: base driver gains (defaults of :func:`diffveh.driving.driver.make_driver`
+        overridden).
+        driver_profile: the driver's profile name (:data:`diffveh.driving.driver.PROFILES`).
         law: the driver's lateral law (None: the profile's).
         problem: the :class:`~optimise.problem.LapProblem`.
         adam: the :class:`~optimise.adam.Adam` optimiser.
@@ -404,27 +407,24 @@ class SetupOptimiser:
         return results
 
     def _plots(self, out_dir, results, lap0, lap1) -> dict:
-        from diffveh import plot_lap
-        from diffveh.output import save_figure
+        from diffveh.io.output import save_figure
+        from diffveh.plot import lap as plot_lap
         from optimise import plots
 
         out = Path(out_dir)
         files = {}
         fig = plots.convergence_figure(results)
         files["convergence_plot"] = str(save_figure(fig, out / "convergence.png"))
-        plots.close(fig)
         skill = results["driver_skill"]
         if lap0 is not None:
             fig = plot_lap.lap_figure(
                 lap0, self.track, f"{self.track_name}, skill {skill:g}: initial setup"
             )
             files["before_plot"] = str(save_figure(fig, out / "lap_before.png"))
-            plots.close(fig)
         if lap1 is not None:
             label = "best" if results["best"] and results["best"]["valid"] else "final"
             fig = plot_lap.lap_figure(
                 lap1, self.track, f"{self.track_name}, skill {skill:g}: {label} setup"
             )
             files["after_plot"] = str(save_figure(fig, out / "lap_after.png"))
-            plots.close(fig)
         return files

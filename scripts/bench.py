@@ -11,7 +11,7 @@ unless ``XLA_FLAGS`` is already set):
   Euler at 2 ms (the ``diffveh lap`` settings), float32 and float64: compile time, run time
   (best of three), us per step, and XLA's cost analysis of one step (FLOPs, transcendentals)
   against the machine's peak FLOP rate.
-* ``batch``: ``diffveh.batch.batched_laps`` over roll-stiffness shares, float32, batch
+* ``batch``: ``diffveh.sim.batch.batched_laps`` over roll-stiffness shares, float32, batch
   sizes ``--batches`` on one device and on two host devices (one per core): laps/s and the
   cost of a batched lap relative to the single lap.
 * ``grad``: the objective's gradient w.r.t. the seven optimisable parameters
@@ -44,8 +44,10 @@ def _setup(dtype: str):
     import jax
 
     jax.config.update("jax_enable_x64", dtype == "float64")
-    from diffveh import driver, presets, simulate, track_io
-    from diffveh import speed_profile as sp
+    from diffveh.driving import driver
+    from diffveh.driving import speed_profile as sp
+    from diffveh.io import presets, track_io
+    from diffveh.sim import simulate
 
     car = presets.get_preset("default")
     return jax, car, driver.make_driver(car), sp.SpeedProfileParams(), simulate, track_io
@@ -119,7 +121,7 @@ def child_batch(args):
     import numpy as np
 
     jax, car, drv, limits, simulate, track_io = _setup(args.dtype)
-    from diffveh import batch
+    from diffveh.sim import batch
 
     trk, _ = track_io.load_track(args.track)
     cfg = batch.SWEEP_CONFIG
@@ -376,7 +378,7 @@ def main():
     print(f"\nload average after: {os.getloadavg()}")
     if args.json:
         sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-        from diffveh.output import write_new_json
+        from diffveh.io.output import write_new_json
 
         print(f"wrote {write_new_json(args.json, rows)}")
 

@@ -123,10 +123,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from diffveh import bicycle, driver, plot_lap, plot_track, presets, report, simulate, track_io
-from diffveh import speed_profile as sp
-from diffveh import vehicle as veh
-from diffveh.experiments import markdown_table
+from diffveh.model import bicycle
+from diffveh.driving import driver
+from diffveh.plot import lap as plot_lap, track as plot_track
+from diffveh.io import presets, report, track_io
+from diffveh.sim import simulate
+from diffveh.driving import speed_profile as sp
+from diffveh.model import vehicle as veh
+from studies.thesis import markdown_table
 """
         + SHOW_HELPER
     ),
@@ -286,7 +290,7 @@ in deg, slip ratio in %, force in N):
 ISO signs: a positive slip angle (contact point sliding left) gives a negative lateral force,
 `Fy_iso = -F`; a positive (driving) slip ratio gives a forward force.
 
-**Combined slip** (`diffveh.tire.combined`): the normalised slip-vector ("similarity") method.
+**Combined slip** (`diffveh.model.tire.combined`): the normalised slip-vector ("similarity") method.
 Each shifted slip is divided by the slip at its own pure-slip peak, `rho_x = x_x / x_peak,x`,
 `rho_y = x_y / x_peak,y`, `rho = |(rho_x, rho_y)|`; each pure-slip curve is evaluated at the
 fraction `rho` of its peak slip and the force is shared along the normalised slip direction,
@@ -297,7 +301,7 @@ The **utilisation** is `sqrt((Fx / Fx_peak)^2 + (Fy / Fy_peak)^2)`: 0 unloaded, 
 **Steady-state circle** (ISO 4138 constant radius): steer against lateral acceleration; the
 linear yaw-plane model gives `delta = L / R + K_us a_y` (thesis eq. 3.5) with
 `K_us = (m / L)(b / C_f - a / C_r) + (eps_f + eps_r) dphi/da_y` (thesis eq. 3.3 plus roll
-steer, `diffveh.bicycle`): the axle cornering stiffnesses are taken at static load, with the
+steer, `diffveh.model.bicycle`): the axle cornering stiffnesses are taken at static load, with the
 axle's cornering-stiffness scale and softened (front) or stiffened (rear) by the
 lateral-force compliance steer; `eps` are the roll-steer coefficients. The lateral load
 transfer per axle is
@@ -317,11 +321,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from diffveh import presets, tire
-from diffveh import steady_state as ss
-from diffveh import vehicle as veh
-from diffveh.cli_steady import handling_figure
-from diffveh.experiments import markdown_table
+from diffveh.io import presets
+from diffveh.model import tire
+from diffveh.sim import steady_state as ss
+from diffveh.model import vehicle as veh
+from diffveh.plot.steady import handling_figure
+from studies.thesis import markdown_table
 """
         + SHOW_HELPER
     ),
@@ -603,7 +608,7 @@ docs/driver.md for why. The last section repeats the cases with Heilmeier's form
 (the form used before), whose correction barely sees the multiplier.
 
 The signals are those of the thesis's figures 5.1-5.22: lateral offset, steer angle, lateral
-velocity, lateral acceleration, yaw rate and tyre utilisation. `diffveh.experiments` runs the
+velocity, lateral acceleration, yaw rate and tyre utilisation. `studies.thesis` runs the
 six laps (one compilation; only parameter values differ) and draws one figure per signal and
 case (24 figures); a representative subset is shown here.
 """),
@@ -617,8 +622,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from diffveh import bicycle, driver, experiments, plot_lap, presets, simulate
-from diffveh.experiments import markdown_table
+from diffveh.model import bicycle
+from diffveh.driving import driver
+from studies import thesis as experiments
+from diffveh.plot import lap as plot_lap
+from diffveh.io import presets
+from diffveh.sim import simulate
+from studies.thesis import markdown_table
 """
         + SHOW_HELPER
     ),
@@ -804,7 +814,7 @@ speed profile. This notebook computes the gradient of two costs of one lap by re
 automatic differentiation and checks it against central finite differences:
 
 * the lap time `T` (the finish-line crossing interpolated within its step), and
-* the optimiser's default objective (`diffveh.costs.objective` with `CostWeights()`):
+* the optimiser's default objective (`diffveh.sim.costs.objective` with `CostWeights()`):
   `J = T + 10 s/m * RMS(n) + 1000 1/m^2 * P`, with `RMS(n)` the root mean square of the lateral
   offset over the lap and `P = integral (tau softplus(excess / tau))^2 dt` (`tau` = 0.05 m) the
   smooth track-limit penalty (~0 on track).
@@ -827,7 +837,7 @@ parameter.
 Why the lap is smooth enough for either: fixed time steps, the pose integrated in track
 coordinates (no nearest-point search), the smooth (softmax) gear choice (`smooth_gear=True`),
 smooth limits in the tyre, driver and speed profile, and a C1 engine map, clutch and rev
-limiter (`diffveh.powertrain`), and offset statistics weighted by the time each step spends
+limiter (`diffveh.model.powertrain`), and offset statistics weighted by the time each step spends
 before the finish line (the finish-crossing step counts with its fraction), so that the RMS
 offset is continuous in the lap time too (see the section on `a_lat_max` below).
 """),
@@ -842,10 +852,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from diffveh import costs, driver, presets, simulate, track_io
-from diffveh import speed_profile as sp
-from diffveh import vehicle as veh
-from diffveh.experiments import markdown_table
+from diffveh.sim import costs, simulate
+from diffveh.driving import driver
+from diffveh.io import presets, track_io
+from diffveh.driving import speed_profile as sp
+from diffveh.model import vehicle as veh
+from studies.thesis import markdown_table
 """
         + SHOW_HELPER
     ),
@@ -1038,7 +1050,7 @@ NB05 = [
 
 The thesis's question (SPEC sec. 1), answered beyond the thesis: which setup suits which
 driver, found by gradient descent through whole laps. The drivers are the human profiles of
-`diffveh.driver.PROFILES` (docs/driver.md gives their sources): a reaction delay, a
+`diffveh.driving.driver.PROFILES` (docs/driver.md gives their sources): a reaction delay, a
 neuromuscular steering lag, an internal model that may misjudge the car's mass, and gains
 adapted to the delay (a human with a delay keeps its loop gain below what the delay allows,
 as the crossover model says).
@@ -1073,9 +1085,9 @@ import time
 import matplotlib.pyplot as plt
 from IPython.display import Markdown, display
 
-from diffveh import driver as drv
-from diffveh import presets
-from diffveh.experiments import markdown_table
+from diffveh.driving import driver as drv
+from diffveh.io import presets
+from studies.thesis import markdown_table
 from optimise import population
 from optimise.plots import study_figures
 """

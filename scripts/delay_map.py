@@ -35,20 +35,22 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from diffveh import batch, driver_io, presets, track_io, vehicle  # noqa: E402
-from diffveh import speed_profile as sp  # noqa: E402
-from diffveh.output import save_figure, write_new_json, write_new_text  # noqa: E402
-from optimise.space import ROLL_SHARE_BOX  # noqa: E402
+from diffveh.driving import speed_profile as sp
+from diffveh.io import driver_io, presets, track_io
+from diffveh.io.output import save_figure, write_new_json, write_new_text
+from diffveh.model import vehicle
+from diffveh.sim import batch
+from optimise.space import ROLL_SHARE_BOX
 
-#: The presets' front roll shares (diffveh.presets), marked in the table.
+#: The presets' front roll shares (diffveh.io.presets), marked in the table.
 PRESET_SHARES = {0.28: "oversteer", 0.55: "default", 0.75: "understeer"}
 
 

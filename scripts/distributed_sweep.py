@@ -9,13 +9,14 @@ first, every other argument is one of ``diffveh sweep``'s::
 
 Unset options are read from ``JAX_COORDINATOR_ADDRESS``, ``JAX_NUM_PROCESSES``,
 ``JAX_PROCESS_ID`` or detected under SLURM / Open MPI. Process 0 prints the rows and writes
-the figure. The same as ``python -m diffveh.distributed`` (:func:`diffveh.distributed.main`);
+the figure. The same as ``python -m diffveh.cli.distributed``
+(:func:`diffveh.cli.distributed.main`);
 docs/distributed.md has a cluster recipe.
 """
 
 import sys
 
-from diffveh import distributed
+from diffveh.cli import distributed
 
 if __name__ == "__main__":
     sys.exit(distributed.main())

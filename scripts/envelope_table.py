@@ -25,10 +25,11 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from diffveh import envelope, presets, track_io  # noqa: E402
-from diffveh import speed_profile as sp  # noqa: E402
+from diffveh.driving import speed_profile as sp
+from diffveh.io import presets, track_io
+from diffveh.model import envelope
 
 #: Peer QSS lap times [s] (TUM laptime-simulation, no corner-speed margin).
 PEER = {"Monza": 144.51, "Spa": 196.14, "Norisring": 74.10, "windsor_f463": 96.53}

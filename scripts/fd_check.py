@@ -27,14 +27,14 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
+import jax.numpy as jnp
+import numpy as np
 
-from diffveh import driver as drv  # noqa: E402
-from diffveh import params_io, track_io  # noqa: E402
-from diffveh import speed_profile as sp  # noqa: E402
-from optimise import space as sp_space  # noqa: E402
-from optimise.problem import LapProblem  # noqa: E402
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.io import params_io, track_io
+from optimise import space as sp_space
+from optimise.problem import LapProblem
 
 OUTPUTS = ("lap_time", "rms_offset")
 

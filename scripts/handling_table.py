@@ -25,7 +25,8 @@ def main() -> None:
     import numpy as np
 
     jax.config.update("jax_enable_x64", True)
-    from diffveh import presets, steady_state
+    from diffveh.io import presets
+    from diffveh.sim import steady_state
 
     cfg = steady_state.SteadyStateConfig()
     results = {}

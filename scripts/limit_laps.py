@@ -26,10 +26,12 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 
-from diffveh import driver as drv  # noqa: E402
-from diffveh import envelope, presets, simulate, track_io  # noqa: E402
-from diffveh import speed_profile as sp  # noqa: E402
-from diffveh.output import write_new_json  # noqa: E402
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.io import presets, track_io
+from diffveh.io.output import write_new_json
+from diffveh.model import envelope
+from diffveh.sim import simulate
 
 CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
 

@@ -11,7 +11,7 @@ every ``L / K``): a smooth, ``K``-parameter shape. Steps:
 
 1. the best *uniform* aggression on track, from a batch of laps over a grid of values;
 2. Adam (optax) on ``c`` from that uniform value, minimising
-   ``lap_time + w * track_limit_penalty`` (the smooth penalty of :mod:`diffveh.simulate`),
+   ``lap_time + w * track_limit_penalty`` (the smooth penalty of :mod:`diffveh.sim.simulate`),
    with forward-mode gradients (one batched lap of ``K`` tangents per step);
 3. the best on-track lap seen, against the best uniform one.
 
@@ -33,13 +33,15 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-import optax  # noqa: E402
+import jax.numpy as jnp
+import numpy as np
+import optax
 
-from diffveh import driver as drv  # noqa: E402
-from diffveh import envelope, presets, simulate, track_io  # noqa: E402
-from diffveh.output import write_new_json  # noqa: E402
+from diffveh.driving import driver as drv
+from diffveh.io import presets, track_io
+from diffveh.io.output import write_new_json
+from diffveh.model import envelope
+from diffveh.sim import simulate
 
 CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=200, checkpoint=False)
 A_LO, A_HI = 0.85, 1.1

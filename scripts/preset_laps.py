@@ -18,8 +18,10 @@ def main() -> None:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from diffveh import driver, presets, simulate, track_io
-    from diffveh import speed_profile as sp
+    from diffveh.driving import driver
+    from diffveh.driving import speed_profile as sp
+    from diffveh.io import presets, track_io
+    from diffveh.sim import simulate
 
     names = [t for t in args.tracks.split(",") if t] or sorted(track_io.shipped_tracks())
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)

@@ -28,9 +28,9 @@ jax.config.update("jax_enable_x64", True)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from diffveh.output import save_figure, write_new_json, write_new_text  # noqa: E402
-from optimise.plots import study_figures  # noqa: E402
-from optimise.population import run_study, summary_tables  # noqa: E402
+from diffveh.io.output import save_figure, write_new_json, write_new_text
+from optimise.plots import study_figures
+from optimise.population import run_study, summary_tables
 
 
 def main():

@@ -38,14 +38,14 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from diffveh import batch, costs  # noqa: E402
-from diffveh.output import save_figure, write_new_json  # noqa: E402
-from optimise.run import SetupOptimiser  # noqa: E402
-from optimise.space import NAMES  # noqa: E402
+from diffveh.io.output import save_figure, write_new_json
+from diffveh.sim import batch, costs
+from optimise.run import SetupOptimiser
+from optimise.space import NAMES
 
 
 def say(msg: str) -> None:

@@ -15,9 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from diffveh import track as T
-from diffveh import track_io
-from diffveh.output import save_figure
+from diffveh.driving import track as T
+from diffveh.io import track_io
+from diffveh.io.output import save_figure
 
 WAVELENGTHS = [0.0, 5.0, 10.0, 15.0, 25.0, 40.0]
 

@@ -23,8 +23,8 @@ from pathlib import Path
 import jax
 import matplotlib.pyplot as plt
 
-from diffveh import experiments
-from diffveh.output import save_figure, write_new_json, write_new_text
+from diffveh.io.output import save_figure, write_new_json, write_new_text
+from studies import thesis as experiments
 
 
 def main():

@@ -8,7 +8,7 @@ RMS and peak |offset| against each gain.
         [--vehicle understeer] [--profile expert] [--base xi=0.4,omega=3,kp=1]
         [--values omega=1,2,3,4]
 
-``--law`` picks the lateral law (diffveh.driver.LAWS), ``--profile`` a named driver (its
+``--law`` picks the lateral law (diffveh.driving.driver.LAWS), ``--profile`` a named driver (its
 delay, lag and internal model; the swept gains replace the profile's), ``--values`` replaces
 the default sweep values of a gain. A lap that leaves the track or spins is marked with a
 red cross in the figure and ``off``/``spun`` in the table.
@@ -33,10 +33,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from diffveh import driver as drv
-from diffveh import presets, simulate, track_io
-from diffveh import speed_profile as sp
-from diffveh.output import save_figure
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.io import presets, track_io
+from diffveh.io.output import save_figure
+from diffveh.sim import simulate
 
 SWEEPS = {
     "xi": [0.4, 0.6, 0.8, 1.0, 1.3, 1.6, 2.0],

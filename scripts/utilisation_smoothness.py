@@ -23,8 +23,10 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=2e-3)
     args = ap.parse_args()
     jax.config.update("jax_enable_x64", True)
-    from diffveh import driver, params_io, simulate, track_io
-    from diffveh import speed_profile as sp
+    from diffveh.driving import driver
+    from diffveh.driving import speed_profile as sp
+    from diffveh.io import params_io, track_io
+    from diffveh.sim import simulate
 
     track, _ = track_io.load_track(args.track)
     car = params_io.get_vehicle(args.vehicle)

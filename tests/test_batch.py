@@ -5,10 +5,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from diffveh import batch, presets, simulate, vehicle
-from diffveh import driver as drv
-from diffveh import speed_profile as sp
-from diffveh import track as T
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import presets
+from diffveh.model import vehicle
+from diffveh.plot import sweep as plot_sweep
+from diffveh.sim import batch, simulate
 
 CFG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=26.0)
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
@@ -153,7 +156,7 @@ def test_batched_lap_equals_single_lap(swept, car, stadium):
 
 
 def test_sweep_figures(tmp_path):
-    from diffveh.output import save_figure
+    from diffveh.io.output import save_figure
 
     rows = []
     for i, (a, b, s) in enumerate(
@@ -173,16 +176,15 @@ def test_sweep_figures(tmp_path):
         )
     for names in (["p"], ["p", "q"], ["p", "q", "driver_skill"]):
         sel = rows if len(names) != 1 else [r for r in rows if r["q"] == 1.0]
-        path = save_figure(
-            batch.sweep_figure(sel, names[:2] if len(names) < 3 else names, "t"), tmp_path / "s.png"
-        )
+        fig = plot_sweep.sweep_figure(sel, names[:2] if len(names) < 3 else names, "t")
+        path = save_figure(fig, tmp_path / "s.png")
         assert path.stat().st_size > 1000
 
 
 @pytest.mark.slow
 def test_sweep_on_the_thesis_course_one_batch(car):
     """Thesis course: a 3 x 2 batch completes, and one point equals its single lap."""
-    from diffveh import track_io
+    from diffveh.io import track_io
 
     trk, _ = track_io.load_track("windsor_f463")
     cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)

@@ -6,7 +6,8 @@ import sys
 
 import pytest
 
-from diffveh import cli, output
+from diffveh import cli
+from diffveh.io import output
 
 
 def run(capsys, *argv):

@@ -9,7 +9,7 @@ import textwrap
 import jax.numpy as jnp
 import numpy as np
 
-from diffveh import devices
+from diffveh.sim import devices
 
 CHILD = textwrap.dedent(
     """
@@ -17,7 +17,9 @@ CHILD = textwrap.dedent(
     import jax
     jax.config.update("jax_enable_x64", True)
     import numpy as np
-    from diffveh import batch, devices, presets, track as T
+    from diffveh.sim import batch, devices
+    from diffveh.io import presets
+    from diffveh.driving import track as T
     assert len(jax.devices()) == 2, jax.devices()
     n = 160
     xy = T.circle_points(50.0, n)

@@ -17,7 +17,8 @@ import jax
 import numpy as np
 import pytest
 
-from diffveh import devices, distributed
+from diffveh.cli import distributed
+from diffveh.sim import devices
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "distributed_sweep.py"

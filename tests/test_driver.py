@@ -9,10 +9,11 @@ import jax.test_util
 import numpy as np
 import pytest
 
-from diffveh import bicycle, presets, tire
-from diffveh import driver as drv
-from diffveh import track as T
-from diffveh.suspension import GRAVITY_MPS2
+from diffveh.driving import driver as drv
+from diffveh.driving import track as T
+from diffveh.io import presets
+from diffveh.model import bicycle, tire
+from diffveh.model.suspension import GRAVITY_MPS2
 
 
 @pytest.fixture(scope="module")

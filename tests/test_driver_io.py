@@ -5,9 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from diffveh import cli, driver_io, presets
-from diffveh import driver as drv
-from diffveh import track as T
+from diffveh import cli
+from diffveh.driving import driver as drv
+from diffveh.driving import track as T
+from diffveh.io import driver_io, presets
 
 
 @pytest.fixture(scope="module")

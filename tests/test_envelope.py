@@ -9,8 +9,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import cli, envelope, presets, steady_state, suspension, tire, track_io, vehicle, wheel
-from diffveh import speed_profile as sp
+from diffveh import cli
+from diffveh.driving import speed_profile as sp
+from diffveh.io import presets, track_io
+from diffveh.model import envelope, suspension, tire, vehicle, wheel
+from diffveh.sim import steady_state
 
 G = suspension.GRAVITY_MPS2
 SMALL = envelope.EnvelopeConfig(n_speeds=4, n_fractions=3, v_max=60.0)

@@ -1,4 +1,5 @@
-"""Tests of the vectorisable atan/sin/cos/atan2 (diffveh.fastmath): accuracy and derivatives.
+"""Tests of the vectorisable atan/sin/cos/atan2 (diffveh.numerics.fastmath): accuracy and
+derivatives.
 
 References are numpy's functions in extended precision (``np.longdouble``; where that is only
 float64, the float64 tolerances are widened by the reference's own error). The tests run with
@@ -14,9 +15,9 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
-from diffveh import fastmath as fm
-from diffveh import tire
-from diffveh.safe import smooth_max, smooth_min
+from diffveh.model import tire
+from diffveh.numerics import fastmath as fm
+from diffveh.numerics.safe import smooth_max, smooth_min
 
 LD = np.longdouble
 _EXTENDED = np.finfo(LD).eps < 1e-18

@@ -1,6 +1,6 @@
 """Gradients through whole laps: reverse vs forward mode vs central finite differences.
 
-Every cost of :mod:`diffveh.costs` (lap time, RMS offset, smooth peak offset, track-limit
+Every cost of :mod:`diffveh.sim.costs` (lap time, RMS offset, smooth peak offset, track-limit
 penalty) is differentiated w.r.t. the seven optimisable parameters (roll_front_share, xi,
 omega, kp, a_lat_max, a_brake_max, a_drive_max) with ``jax.jacrev`` and ``jax.jacfwd`` and
 compared with central finite differences in float64.
@@ -22,10 +22,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import driver as drv
-from diffveh import presets
-from diffveh import speed_profile as sp
-from diffveh import track as T
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import presets
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import NAMES, current_values
 
@@ -186,7 +186,7 @@ def test_gradients_finite_over_the_box(setup, tracks):
 # ------------------------------------------------------------------------------ full laps
 @pytest.fixture(scope="module")
 def thesis(car):
-    from diffveh import track_io
+    from diffveh.io import track_io
 
     trk, _ = track_io.load_track("windsor_f463")
     limits = sp.SpeedProfileParams()

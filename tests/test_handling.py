@@ -14,11 +14,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import bicycle, integrate, presets, simulate, steady_state
-from diffveh import driver as drv
-from diffveh import speed_profile as sp
-from diffveh import track as T
-from diffveh import vehicle as V
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import presets
+from diffveh.model import bicycle
+from diffveh.model import vehicle as V
+from diffveh.numerics import integrate
+from diffveh.sim import simulate, steady_state
 
 DEG_PER_KN = math.pi / 180.0 / 1000.0
 
@@ -246,7 +249,7 @@ def test_every_lever_is_a_bounded_differentiable_parameter_of_the_optimiser(car)
 
 
 def test_sweep_grid_accepts_the_levers_and_rejects_values_out_of_range(car):
-    from diffveh import batch
+    from diffveh.sim import batch
 
     grid = {
         "cornering_scale_rear": [0.9, 1.2],

@@ -8,10 +8,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import driver as drv
-from diffveh import presets, simulate, track_io
-from diffveh import speed_profile as sp
-from diffveh import track as T
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import presets, track_io
+from diffveh.sim import simulate
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import current_values
 

@@ -8,8 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import integrate, presets
-from diffveh import vehicle as V
+from diffveh.io import presets
+from diffveh.model import vehicle as V
+from diffveh.numerics import integrate
 
 
 def test_scalar_decay_matches_exponential():
@@ -147,7 +148,8 @@ def _run_from_rest(dt, n, method):
 
 
 def test_standing_start_stays_finite_and_converges():
-    """From standstill: with the relaxed slip ratio (diffveh.wheel) the wheel-spin mode at rest
+    """From standstill: with the relaxed slip ratio (diffveh.model.wheel) the wheel-spin mode at
+    rest
     is bounded by sqrt(C R^2 / (sigma I_w)) ~ 180 1/s for a rear wheel (C ~ 1.1e5 N at the
     static load, sigma = 0.25 m, I_w = 1.7 kg m^2), |lambda dt| ~ 0.2 at 1 ms, well inside
     RK4's stability limit (the old kinematic slip, regularised at 1 m/s, made it ~ -9500

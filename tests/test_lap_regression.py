@@ -21,8 +21,10 @@ CHILD = r"""
 import dataclasses, json, sys
 import jax
 jax.config.update("jax_enable_x64", sys.argv[1] == "float64")
-from diffveh import driver, presets, simulate, track_io
-from diffveh import speed_profile as sp
+from diffveh.driving import driver
+from diffveh.io import presets, track_io
+from diffveh.sim import simulate
+from diffveh.driving import speed_profile as sp
 car = presets.get_preset("default")
 drv = driver.make_driver(car)
 base = simulate.SimConfig(dt=2e-3, method="euler")

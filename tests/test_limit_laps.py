@@ -7,9 +7,12 @@ import jax
 import numpy as np
 import pytest
 
-from diffveh import batch, cli, envelope, presets, simulate, track_io, vehicle
-from diffveh import driver as drv
-from diffveh import speed_profile as sp
+from diffveh import cli
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.io import presets, track_io
+from diffveh.model import envelope, vehicle
+from diffveh.sim import batch, simulate
 
 pytestmark = pytest.mark.slow
 

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import loop
+from diffveh.numerics import loop
 
 
 def _chunk(c, k):

@@ -12,7 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from diffveh import bicycle, cli, manoeuvres, presets, suspension, tire
+from diffveh import cli
+from diffveh.io import presets
+from diffveh.model import bicycle, suspension, tire
+from diffveh.sim import manoeuvres
 
 G = suspension.GRAVITY_MPS2
 SMALL_STEER = 0.01  # [rad] ~0.6 deg: ~1 m/s^2 at 20 m/s, well inside the linear range

@@ -9,9 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import presets
-from diffveh import speed_profile as sp
-from diffveh import track as T
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import presets
 from optimise import results as rio
 from optimise import space as S
 from optimise.adam import Adam, best_entry
@@ -37,7 +37,9 @@ def car():
 def test_bounds_are_the_documented_ones(car):
     b = S.bounds(car)
     lo, hi = b["roll_front_share"]
-    a_lo, a_hi = __import__("diffveh.vehicle", fromlist=["x"]).achievable_roll_share_range(car)
+    a_lo, a_hi = __import__("diffveh.model.vehicle", fromlist=["x"]).achievable_roll_share_range(
+        car
+    )
     assert lo == max(0.25, a_lo) and hi == min(0.85, a_hi)
     assert b["xi"] == (0.2, 3.0) and b["omega"] == (0.1, 5.0) and b["kp"] == (0.0, 20.0)
     assert b["a_lat_max"] == (4.0, 10.0)
@@ -57,8 +59,8 @@ def test_sigmoid_map_round_trip_and_stays_in_the_box(car):
 
 
 def test_apply_sets_every_parameter(car):
-    from diffveh import driver as drv
-    from diffveh import vehicle
+    from diffveh.driving import driver as drv
+    from diffveh.model import vehicle
 
     d = drv.make_driver(car, skill=1.25)
     vals = {
@@ -302,7 +304,7 @@ def test_read_results_rejects_other_files(tmp_path):
 
 # ------------------------------------------------------------------------------ CLI input
 def _parser():
-    from diffveh import cli_opt
+    from diffveh.cli import opt as cli_opt
 
     parser = argparse.ArgumentParser(prog="diffveh")
     cli_opt.register(parser.add_subparsers(dest="command", required=True))

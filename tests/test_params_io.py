@@ -10,8 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import params_io, presets, tire
-from diffveh import vehicle as V
+from diffveh.io import params_io, presets
+from diffveh.model import tire
+from diffveh.model import vehicle as V
 
 
 def _assert_same(p, q, rtol=1e-12):

@@ -11,9 +11,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import brakes, presets
-from diffveh import powertrain as pt
-from diffveh import vehicle as V
+from diffveh.io import presets
+from diffveh.model import brakes
+from diffveh.model import powertrain as pt
+from diffveh.model import vehicle as V
 
 RPM = pt.RPM_TO_RAD_S
 

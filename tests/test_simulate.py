@@ -8,10 +8,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import driver as drv
-from diffveh import presets, simulate, track_io
-from diffveh import speed_profile as sp
-from diffveh import track as T
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import presets, track_io
+from diffveh.sim import simulate
 
 FAST = simulate.SimConfig(dt=2e-3, method="euler", record_every=10)
 
@@ -191,7 +192,7 @@ def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
     """The normal-load fixed point with 4 cold passes, or with the default 2 passes
     warm-started from the previous step, against the SPEC's 10 cold passes: the same lap
     within 1 ms, the same normal loads within 1 N at every record."""
-    from diffveh import vehicle
+    from diffveh.model import vehicle
 
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
     d = drv.make_driver(car)

@@ -14,9 +14,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import powertrain as pt
-from diffveh import presets
-from diffveh import vehicle as V
+from diffveh.io import presets
+from diffveh.model import powertrain as pt
+from diffveh.model import vehicle as V
 
 RPM = pt.RPM_TO_RAD_S
 
@@ -215,9 +215,9 @@ def test_smooth_pedal_split(car):
 
 @pytest.fixture(scope="module")
 def lap_setup():
-    from diffveh import driver as drv
-    from diffveh import params_io, track_io
-    from diffveh import speed_profile as sp
+    from diffveh.driving import driver as drv
+    from diffveh.driving import speed_profile as sp
+    from diffveh.io import params_io, track_io
     from optimise import space
     from optimise.problem import LapProblem
 

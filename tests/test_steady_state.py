@@ -6,8 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from diffveh import bicycle, cli, presets, steady_state, suspension
-from diffveh import vehicle as V
+from diffveh import cli
+from diffveh.io import presets
+from diffveh.model import bicycle, suspension
+from diffveh.model import vehicle as V
+from diffveh.sim import steady_state
 
 G = suspension.GRAVITY_MPS2
 

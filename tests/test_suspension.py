@@ -5,9 +5,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh import presets, vehicle
-from diffveh import suspension as S
-from diffveh.safe import smooth_relu
+from diffveh.io import presets
+from diffveh.model import suspension as S
+from diffveh.model import vehicle
+from diffveh.numerics.safe import smooth_relu
 
 EPS = 10.0  # [N] wheel-lift smoothing width used below
 

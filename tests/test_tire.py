@@ -1,4 +1,4 @@
-"""Tests of the Pacejka '89 tyre (diffveh.tire), SPEC section 4."""
+"""Tests of the Pacejka '89 tyre (diffveh.model.tire), SPEC section 4."""
 
 import dataclasses
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
-from diffveh import tire
-from diffveh.tire import (
+from diffveh.model import tire
+from diffveh.model.tire import (
     TireParams,
     combined,
     cornering_stiffness,

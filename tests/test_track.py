@@ -10,9 +10,9 @@ import jax.test_util
 import numpy as np
 import pytest
 
-from diffveh import speed_profile as sp
-from diffveh import track as T
-from diffveh import track_io
+from diffveh.driving import speed_profile as sp
+from diffveh.driving import track as T
+from diffveh.io import track_io
 
 # ../shared beside the repository (a checkout and CI's clone both have it there)
 SHARED = Path(__file__).resolve().parents[2] / "shared"

@@ -14,8 +14,11 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
-from diffveh import bicycle, integrate, presets, steady_state, suspension
-from diffveh import vehicle as V
+from diffveh.io import presets
+from diffveh.model import bicycle, suspension
+from diffveh.model import vehicle as V
+from diffveh.numerics import integrate
+from diffveh.sim import steady_state
 
 G = suspension.GRAVITY_MPS2
 

@@ -1,0 +1,488 @@
+"""``diffveh sweep`` and ``diffveh optimise``: batched parameter sweeps and setup optimisation.
+
+Registered into the main command line by ``diffveh.cli`` through :func:`register`::
+
+    diffveh sweep --track windsor_f463 --param roll_front_share=0.3:0.7:9 \\
+        --driver-skill 1.0,1.25,1.5 --json --plot sweep.png
+    diffveh optimise --track Norisring --params roll_front_share,xi,omega,kp,a_lat_max \\
+        --driver-skill 1.25 --steps 30 --out runs/nori-1.25
+    diffveh optimise --resume runs/nori-1.25 --steps 20 --out runs/nori-1.25b
+
+``sweep`` runs the whole (parameters x skills) grid as one batched computation
+(:func:`diffveh.sim.batch.sweep`) and prints one row per grid point (``--json``: a list of objects
+with the keys of ``diffveh lap --json`` plus the swept values). ``optimise`` runs Adam on the
+named parameters within their documented bounds (:mod:`optimise`) and writes into a new folder
+``results.json``, ``convergence.png``, ``lap_before.png`` and ``lap_after.png``; ``--resume``
+continues a results folder into a new one. Bad input raises ``ValueError`` /
+``FileNotFoundError`` / ``FileExistsError`` with a message naming the flag (one line, exit
+status 2 through ``diffveh.cli``). Progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+__all__ = ["register", "run_optimise", "run_sweep"]
+
+_LIMIT_FLAGS = (
+    ("a_lat_max", "--a-lat-max", "[m/s^2] lateral limit of the reference speed profile"),
+    ("a_brake_max", "--a-brake-max", "[m/s^2] braking limit"),
+    ("a_drive_max", "--a-drive-max", "[m/s^2] drive limit"),
+    ("v_max", "--v-max", "[m/s] top speed"),
+)
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _add_limits(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+    from diffveh.driving.speed_profile import SpeedProfileParams
+
+    d = SpeedProfileParams()
+    for field, flag, help_text in _LIMIT_FLAGS:
+        p.add_argument(
+            flag,
+            type=float,
+            default=getattr(d, field) if defaults else None,
+            help=f"{help_text} (default {getattr(d, field):g})",
+        )
+
+
+def _limits(args):
+    from diffveh.driving import speed_profile as sp
+
+    d = sp.SpeedProfileParams()
+    vals = {f: getattr(args, f) for f, _, _ in _LIMIT_FLAGS}
+    vals = {k: (getattr(d, k) if v is None else v) for k, v in vals.items()}
+    return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
+
+
+def add_driver_args(p, defaults: bool = True) -> None:
+    """``--driver PROFILE_OR_TOML`` and ``--law LAW`` (lap, sweep, optimise)."""
+    from diffveh.driving import driver as drv
+
+    p.add_argument(
+        "--driver",
+        default="machine" if defaults else None,
+        help=f"driver profile ({', '.join(drv.PROFILES)}) or TOML file (default machine)",
+    )
+    p.add_argument(
+        "--law",
+        default=None,
+        choices=drv.LAWS,
+        help=f"lateral law (default: the driver's, else {drv.DEFAULT_LAW})",
+    )
+    p.add_argument(
+        "--aggression",
+        nargs="?",
+        const="profile",
+        default=None,
+        metavar="A",
+        help="drive on the car's own QSS speed profile (its g-g-v envelope) at the fraction A "
+        "of it (0.3-1.1; the flag alone: the driver profile's own); without the flag the "
+        "fixed-limit profile of --a-lat-max etc.",
+    )
+    p.add_argument(
+        "--speed-law",
+        default=None,
+        choices=drv.SPEED_LAWS,
+        help="speed law (default: the driver's; feedforward with --aggression)",
+    )
+
+
+def aggression_value(text) -> float:
+    """The number of ``--aggression`` (``ValueError`` naming the flag and the range)."""
+    from diffveh.driving import driver as drv
+
+    lo, hi = drv.BOUNDS["aggression"]
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not lo <= value <= hi:
+        raise ValueError(
+            f"--aggression {text}: expected a fraction of the envelope in [{lo}, {hi}]"
+        )
+    return value
+
+
+def apply_driver_options(args, driver):
+    """The driver with ``--aggression`` and ``--speed-law`` applied; also whether the lap
+    drives on the envelope profile (``--aggression`` given)."""
+    import dataclasses
+
+    on_envelope = getattr(args, "aggression", None) is not None
+    changes = {}
+    if on_envelope and args.aggression != "profile":
+        changes["aggression"] = aggression_value(args.aggression)
+    speed_law = getattr(args, "speed_law", None)
+    if speed_law is None and on_envelope:
+        speed_law = "feedforward"
+    if speed_law is not None:
+        changes["speed_law"] = speed_law
+    return (dataclasses.replace(driver, **changes) if changes else driver), on_envelope
+
+
+def register(subparsers) -> None:
+    """Add the ``sweep`` and ``optimise`` sub-commands to an argparse subparsers object.
+
+    Example:
+        >>> import argparse
+        >>> parser = argparse.ArgumentParser(prog="diffveh")
+        >>> register(parser.add_subparsers(dest="command"))
+    """
+    from optimise.space import EXTRA_NAMES, NAMES
+
+    p = subparsers.add_parser(
+        "sweep",
+        help="laps over a parameter grid x driver skills, as one batched computation",
+        description=(
+            "Simulate a grid of parameter values and driver skills as one vmap-ed batch. "
+            f"Parameters: {', '.join(NAMES)} (or another leaf: {', '.join(EXTRA_NAMES)})."
+        ),
+    )
+    p.add_argument("--track", required=True, help="shipped track name or CSV path")
+    p.add_argument("--vehicle", default="default", help="preset name or vehicle .toml file")
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI:N",
+        help="swept parameter: N values from LO to HI (or NAME=V1,V2,...); repeatable",
+    )
+    add_driver_args(p)
+    p.add_argument(
+        "--driver-skill",
+        default=None,
+        help="comma-separated internal-model mass multipliers, e.g. 1.0,1.25,1.5 (default: "
+        "the driver's, 1.0 for machine)",
+    )
+    p.add_argument("--dt", type=float, default=2e-3, help="[s] time step (default 0.002)")
+    p.add_argument("--method", default="euler", choices=["euler", "heun", "rk4"])
+    p.add_argument("--json", action="store_true", help="print a JSON list, one object per lap")
+    p.add_argument("--plot", metavar="FILE", help="lap time / peak offset figure (.png/.pdf/.svg)")
+    _add_limits(p)
+    p.set_defaults(func=run_sweep)
+
+    p = subparsers.add_parser(
+        "optimise",
+        help="optimise setup and driver gains with Adam (gradients through the whole lap)",
+        description=(
+            "Minimise lap time + 10 s/m x RMS offset + 1000 x track-limit penalty over the named "
+            "parameters within their documented bounds; writes results.json, a convergence plot "
+            "and before/after lap plots into a new folder."
+        ),
+    )
+    p.add_argument("--track", help="shipped track name or CSV path (taken from --resume)")
+    p.add_argument("--vehicle", default=None, help="preset name or .toml (default: default)")
+    p.add_argument(
+        "--params",
+        default=None,
+        help=f"comma-separated names to optimise, of {', '.join(NAMES)} "
+        "(default roll_front_share,xi,omega,kp,a_lat_max)",
+    )
+    add_driver_args(p, defaults=False)
+    p.add_argument(
+        "--driver-skill",
+        type=float,
+        default=None,
+        help="internal-model mass multiplier (default: the driver's)",
+    )
+    p.add_argument("--steps", type=int, default=30, help="maximum Adam steps (default 30)")
+    p.add_argument("--lr", type=float, default=None, help="learning rate in logit units (0.1)")
+    p.add_argument(
+        "--lr-final",
+        type=float,
+        default=None,
+        help="if given, the learning rate falls from --lr to this over the steps (half cosine)",
+    )
+    p.add_argument("--tol", type=float, default=1e-4, help="relative cost change for convergence")
+    p.add_argument("--patience", type=int, default=3, help="converged steps in a row to stop")
+    p.add_argument(
+        "--grad-mode",
+        default=None,
+        choices=["reverse", "forward"],
+        help="forward (jax.jacfwd, one pass with a tangent per parameter; the default: ~6x a "
+        "lap for 7 parameters) or reverse (jax.value_and_grad, checkpointed; ~20x a lap with "
+        "the speed-profile limits; docs/performance.md)",
+    )
+    p.add_argument("--out", required=True, help="new output folder (refused if it has results)")
+    p.add_argument("--resume", metavar="DIR", help="continue the optimisation saved in DIR")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--json", action="store_true", help="print the final summary as JSON")
+    _add_limits(p, defaults=False)
+    p.set_defaults(func=run_optimise)
+
+
+# ------------------------------------------------------------------------------ sweep
+def run_sweep(args) -> int:
+    from diffveh.io import driver_io, params_io, track_io
+    from diffveh.io.output import save_figure
+    from diffveh.model.envelope import EnvelopeConfig
+    from diffveh.plot import sweep as plot_sweep
+    from diffveh.sim import batch
+    from diffveh.sim.simulate import SimConfig
+
+    if not args.param and "," not in str(args.driver_skill or ""):
+        raise ValueError(
+            "--param: give at least one NAME=LO:HI:N (or several driver skills to sweep)"
+        )
+    grid = {}
+    for spec in args.param:
+        name, values = batch.parse_param_spec(spec)
+        if name in grid:
+            raise ValueError(f"--param {name}: given twice")
+        grid[name] = values
+    if args.plot and not args.plot.lower().endswith((".png", ".pdf", ".svg")):
+        raise ValueError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
+    car = params_io.get_vehicle(args.vehicle)
+    base_driver = driver_io.get_driver(args.driver, car, law=args.law)
+    base_driver, on_envelope = apply_driver_options(args, base_driver)
+    skills = batch.parse_skills(
+        args.driver_skill
+        if args.driver_skill is not None
+        else [float(base_driver.multipliers.mass)]
+    )
+    grid = batch.check_grid(grid, car)
+    limits = _limits(args)
+    config = SimConfig(dt=args.dt, method=args.method, record_every=50)
+    track, raw = track_io.load_track(args.track)
+    rows = batch.sweep(
+        track,
+        car,
+        grid,
+        skills,
+        limits,
+        config,
+        driver=base_driver,
+        track_name=raw.name,
+        vehicle_name=str(args.vehicle),
+        progress=True,
+        envelope_config=EnvelopeConfig() if on_envelope else None,
+    )
+    names = list(grid)
+    plot_file = None
+    if args.plot:
+        title = f"{raw.name}, {args.vehicle}: sweep of {', '.join(names) or 'driver skill'}"
+        plot_file = save_figure(plot_sweep.sweep_figure(rows, names, title), args.plot)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    else:
+        cols = [*names, "driver_skill"]
+        head = " ".join(f"{c:>16}" for c in cols)
+        print(f"{head} {'lap [s]':>9} {'done':>5} {'off':>5} {'RMS off [m]':>11} {'peak [m]':>9}")
+        for r in rows:
+            vals = " ".join(f"{r[c]:>16.5g}" for c in cols)
+            lt = "-" if r["lap_time_s"] is None else f"{r['lap_time_s']:.3f}"
+            print(
+                f"{vals} {lt:>9} {r['completed']!s:>5} {r['off_track']!s:>5} "
+                f"{r['rms_offset_m'] or float('nan'):>11.4f} "
+                f"{r['max_abs_offset_m'] or float('nan'):>9.4f}"
+            )
+        valid = [r for r in rows if r["completed"] and not r["off_track"] and not r["spun"]]
+        if valid:
+            b = min(valid, key=lambda r: r["lap_time_s"])
+            where = ", ".join(f"{c} = {b[c]:g}" for c in cols)
+            print(f"fastest on-track lap: {b['lap_time_s']:.3f} s at {where}")
+        else:
+            print("no lap of the grid completed on track")
+    if plot_file:
+        print(f"wrote {plot_file}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+# ------------------------------------------------------------------------------ optimise
+def _envelope_gains(args) -> dict:
+    """``--aggression`` / ``--speed-law`` of ``optimise`` as base driver settings (an
+    ``aggression`` in them makes the run drive on the car's own QSS profile)."""
+    from diffveh.driving import driver as drv
+
+    gains = {} if args.speed_law is None else {"speed_law": args.speed_law}
+    if args.aggression is None:
+        return gains
+    if args.aggression == "profile":
+        value = float(drv.profile_settings(args.driver or "machine").get("aggression", 1.0))
+    else:
+        value = aggression_value(args.aggression)
+    gains["aggression"] = value
+    gains.setdefault("speed_law", "feedforward")
+    return gains
+
+
+def _resolve_optimise_args(args):
+    """(track, vehicle, names, skill, lr, grad_mode, limits, gains, resume data, path)."""
+    from diffveh.driving import speed_profile as sp
+    from optimise import results as rio
+    from optimise.run import DEFAULT_NAMES
+    from optimise.space import check_names
+
+    names = None
+    if args.params is not None:
+        names = check_names(
+            [n for n in args.params.split(",") if n.strip()], allow_extra=True, flag="--params"
+        )
+    if args.steps < 0:
+        raise ValueError(f"--steps {args.steps}: expected a non-negative number of steps")
+    if args.lr is not None and not args.lr > 0:
+        raise ValueError(f"--lr {args.lr}: expected a positive learning rate")
+    if args.driver_skill is not None and not args.driver_skill > 0:
+        raise ValueError(f"--driver-skill {args.driver_skill}: expected a positive multiplier")
+    if args.lr_final is not None and not args.lr_final > 0:
+        raise ValueError(f"--lr-final {args.lr_final}: expected a positive learning rate")
+    if not args.tol >= 0:
+        raise ValueError(f"--tol {args.tol}: expected a non-negative number")
+    if args.patience < 1:
+        raise ValueError(f"--patience {args.patience}: expected a positive integer")
+    from diffveh.driving import driver as drv
+
+    if args.driver is not None and args.driver not in drv.PROFILES:
+        raise ValueError(
+            f"--driver {args.driver}: optimise takes a profile ({', '.join(drv.PROFILES)}); "
+            "a driver file's settings can be given to lap and sweep"
+        )
+    rio.check_new_out(args.out)
+    given_limits = {f: getattr(args, f) for f, _, _ in _LIMIT_FLAGS if getattr(args, f) is not None}
+    if args.resume is None:
+        if not args.track:
+            raise ValueError("--track: required (unless continuing a run with --resume)")
+        limits = sp.validate(sp.SpeedProfileParams(**given_limits), where="command line")
+        gains = _envelope_gains(args)
+        if gains and names is None:  # the fixed-limit profile's a_lat_max has no meaning
+            names = tuple(n for n in DEFAULT_NAMES if n not in sp.BOUNDS)
+        return {
+            "track": args.track,
+            "vehicle": args.vehicle or "default",
+            "names": names or DEFAULT_NAMES,
+            "skill": args.driver_skill,
+            "driver": args.driver or "machine",
+            "law": args.law,
+            "lr": 0.1 if args.lr is None else args.lr,
+            "grad_mode": args.grad_mode or "forward",
+            "limits": limits,
+            "gains": gains,
+            "resume": None,
+            "resume_path": None,
+        }
+    data, path = rio.read_results(args.resume)
+
+    def same(flag, given, stored):
+        if given is not None and given != stored:
+            raise ValueError(
+                f"{flag} {given}: the run in {args.resume} used {stored}; a resumed run keeps "
+                "its track, vehicle, parameters, driver skill and limits (leave the flag out)"
+            )
+
+    same("--track", args.track, data["track"])
+    same("--vehicle", args.vehicle, data["vehicle"])
+    same("--params", None if names is None else ",".join(names), ",".join(data["names"]))
+    same("--driver-skill", args.driver_skill, data["driver_skill"])
+    same("--driver", args.driver, data.get("driver", "machine"))
+    same("--law", args.law, data.get("law", "heilmeier"))
+    base = data.get("base", {})
+    stored_limits = base.get("limits", {})
+    for f, flag, _ in _LIMIT_FLAGS:
+        if f in given_limits:
+            same(flag, given_limits[f], stored_limits.get(f))
+    settings = data.get("settings", {})
+    return {
+        "track": data["track"],
+        "vehicle": data["vehicle"],
+        "names": tuple(data["names"]),
+        "skill": float(data["driver_skill"]),
+        "driver": data.get("driver", "machine"),
+        "law": data.get("law", "heilmeier"),
+        "lr": args.lr if args.lr is not None else float(settings.get("lr", 0.1)),
+        "grad_mode": args.grad_mode or settings.get("grad_mode", "forward"),
+        "limits": sp.validate(sp.SpeedProfileParams(**stored_limits), where=str(path)),
+        "gains": dict(base.get("gains", {})),
+        "resume": data,
+        "resume_path": str(path),
+    }
+
+
+def run_optimise(args) -> int:
+    from diffveh.io import track_io
+    from optimise.run import SetupOptimiser
+
+    r = _resolve_optimise_args(args)
+    track, _ = track_io.load_track(r["track"])
+    opt = SetupOptimiser.create(
+        r["track"],
+        vehicle=r["vehicle"],
+        names=r["names"],
+        limits=r["limits"],
+        gains=r["gains"],
+        lr=r["lr"],
+        grad_mode=r["grad_mode"],
+        track=track,
+        driver_profile=r["driver"],
+        law=r["law"],
+    )
+    res = opt.run(
+        skill=r["skill"],
+        steps=args.steps,
+        out_dir=args.out,
+        resume=r["resume"],
+        resumed_from=r["resume_path"],
+        lr=r["lr"],
+        lr_final=args.lr_final,
+        tol=args.tol,
+        patience=args.patience,
+        plots=not args.no_plots,
+        progress=True,
+    )
+    summary = optimise_summary(res)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_summary(summary))
+    return 0
+
+
+def optimise_summary(res: dict) -> dict:
+    """The short summary printed at the end of ``diffveh optimise``."""
+    ini, best, fin = res.get("initial"), res.get("best"), res.get("final")
+    out = {
+        "track": res["track"],
+        "vehicle": res["vehicle"],
+        "driver": res.get("driver", "machine"),
+        "law": res.get("law", "heilmeier"),
+        "driver_skill": res["driver_skill"],
+        "status": res["status"],
+        "steps_done": res["state"]["step"],
+        "initial": ini and {k: ini.get(k) for k in ("params", "cost", "lap_time_s", "lap")},
+        "best": best and {k: best.get(k) for k in ("step", "params", "cost", "lap_time_s", "lap")},
+        "final": fin and {k: fin.get(k) for k in ("step", "params", "cost", "lap_time_s")},
+        "files": res.get("files", {}),
+    }
+    if ini and best and ini.get("lap_time_s") and best.get("lap_time_s"):
+        out["lap_time_gain_s"] = round(ini["lap_time_s"] - best["lap_time_s"], 4)
+    return out
+
+
+def format_summary(s: dict) -> str:
+    lines = [
+        f"{s['track']}, {s['vehicle']}, driver {s['driver']} ({s['law']} law, skill "
+        f"{s['driver_skill']:g}): {s['status']} after "
+        f"{s['steps_done']} steps"
+    ]
+    for key in ("initial", "best"):
+        p = s.get(key)
+        if not p:
+            lines.append(f"  {key}: none (no completed on-track lap)")
+            continue
+        lap = p.get("lap") or {}
+        params = ", ".join(f"{k} {v:.4g}" for k, v in p["params"].items())
+        lt = "-" if p.get("lap_time_s") is None else f"{p['lap_time_s']:.3f}"
+        lines.append(
+            f"  {key:<7}: cost {p['cost']:.4f}, lap {lt} s, on track "
+            f"{not lap.get('off_track', False)}, {params}"
+        )
+    if "lap_time_gain_s" in s:
+        lines.append(f"  lap time gained: {s['lap_time_gain_s']:.3f} s")
+    for k, v in s.get("files", {}).items():
+        lines.append(f"  {k}: {v}")
+    return "\n".join(lines)

@@ -1,0 +1,618 @@
+"""The driver: preview, three lateral laws, human limitations, tanh speed control (SPEC sec. 6).
+
+Preview (thesis sec. 4.3, eq. 4.3): the look-ahead distance is ``l = 5 + 0.5 u`` metres, read
+at the fractions ``[0, .1, .2, .3, .4, .6, .8, 1]`` of it (static shapes). The previewed track
+curvature is averaged into the target curvature ``kappa_t``; the target speed is the smooth
+minimum of the reference speed over the preview points, so the driver starts braking for a
+corner before the reference profile does.
+
+Lateral laws (:data:`LAWS`; ``DriverParams.law``, static). ISO 8855 signs: lateral offset
+``d`` of the car from the line, left positive; heading error ``dpsi = psi - psi_track``;
+forward speed ``u``; yaw rate ``r``. The internal model (:class:`InternalModel`) gives the
+believed wheelbase ``L = a + b`` and understeer gradient ``K_us`` [rad per m/s^2] (thesis eq.
+3.3 divided by g, with compliance and roll steer,
+:func:`diffveh.model.bicycle.understeer_gradient`).
+
+* ``"thesis"``, eq. 3.10 of the thesis: the steady-state feedforward
+  ``delta = L/R + K_us a_y`` (3.1, 3.5) with the lateral acceleration replaced by the desired
+  offset dynamics ``d'' + 2 xi omega d' + omega^2 d = 0``, ``d' = u tan(dpsi)`` (3.6-3.8), plus
+  the curvature feedback (3.9)::
+
+      delta = L kappa_t - K_us (2 xi omega u tan(dpsi) + omega^2 d) + K_p (kappa_t - r / u)
+
+  The thesis measures d and dpsi from the car towards the line (its Fig. 3.2), i.e. minus
+  ours, hence the minus sign. The path correction passes through the believed ``K_us``
+  alone: a driver's belief about the car scales its correction gain directly, and a car with
+  no understeer cannot be corrected at all. There is no ``K_us u^2 kappa_t`` term (the
+  thesis replaces ``a_y`` rather than adding to it), so in a steady turn the understeer
+  steer comes from a standing offset ``d = a_y / omega^2`` (2.2 m at 7 m/s^2 and 1.8 rad/s):
+  the thesis's cars run wide in every corner by design.
+* ``"heilmeier"`` (Heilmeier et al. 2019, the thesis's source): a corrective curvature
+  ``kappa_c = -(2 xi omega u sin(dpsi) + omega^2 d) / u^2`` added to the target,
+  ``kappa_ref = kappa_t + kappa_c``, then feedforward ``(L + K_us u^2) kappa_ref`` and feedback
+  ``K_p (kappa_ref - r / u)``. The correction passes through ``L + K_us u^2 + K_p``: the
+  believed mass barely changes it.
+* ``"eom"``: the Windsor lap simulator's driver (EoM_F463.jl), the ancestor's, for
+  cross-checks: ``delta = L kappa_t - 1.1 dpsi - 0.1 d`` through a first-order lag of
+  10 1/s, which here is the steering-lag stage with ``steer_lag_s = 0.1`` (its default for
+  this law). Its two gains are the ancestor's constants, not tuned.
+
+Every law's output is limited smoothly, ``delta_max tanh(delta / delta_max)``.
+
+Human limitations (SPEC sec. 6; :data:`PROFILES`). The steering command passes through
+
+1. a pure reaction delay ``reaction_delay_s`` (0-0.4 s): a fixed-size buffer of past commands
+   (:class:`DriverState`, :func:`history_length`) read with linear interpolation between the
+   two nearest steps, so the steer is a differentiable (piecewise-linear) function of the
+   delay; a zero delay reads the present command exactly;
+2. a first-order neuromuscular lag ``steer_lag_s`` (0-0.3 s), discretised exactly for a
+   command held over the step: ``delta_k = c_k + exp(-dt/T)(delta_{k-1} - c_k)``; ``T = 0``
+   passes the command through unchanged.
+
+The delay acts on the steering only. Named simplification: the speed law previews the
+reference speed (its braking points are anticipated from the preview, not reacted to), and
+the crossover-model literature the delays come from (McRuer and Jex 1967) measures
+compensatory tracking, the steering task. A delayed pedal would move braking points by
+``u tau`` (5 m at 25 m/s and 0.2 s), which a driver who knows the circuit does not do.
+
+Driver skill as the thesis models it is the accuracy of the internal model: per-parameter
+multipliers (:class:`ModelMultipliers`) on the true car's mass, a, b, axle cornering
+stiffnesses, roll steer and the understeer gradient itself. The internal model is rebuilt from
+the car being driven (:func:`internal_model`), so a driver of a changed setup keeps the same
+*relative* error. ``skill`` in the API is the mass multiplier (the thesis's driver who believes
+a 1234 kg car weighs 1000 kg has skill 0.81).
+
+Longitudinal law (thesis eq. 3.11): ``t = tanh(k_u e_u^3)``, ``e_u = v_target - u``, with
+``k_u = 0.2 s^3/m^3``; t > 0 is throttle through the engine map in the current gear, t < 0 brake
+through the maximum brake torque and bias (:func:`diffveh.model.vehicle.pedal_torques`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+
+from diffveh.driving.track import Track, interpolate, periodic_interp
+from diffveh.model import bicycle
+from diffveh.model.powertrain import smoothstep
+from diffveh.numerics import fastmath
+from diffveh.numerics.safe import smooth_clip, smooth_max
+
+#: Preview fractions of the look-ahead distance (thesis Fig. 4.6).
+PREVIEW_FRACTIONS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)
+#: The lateral laws (module docstring).
+LAWS = ("thesis", "heilmeier", "eom")
+#: The law of :func:`make_driver` when none is named (docs/driver.md says why).
+DEFAULT_LAW = "heilmeier"
+#: Speed laws: ``"preview"`` (thesis eq. 3.11, ``tanh(k_u e^3)`` on the smooth minimum of the
+#: previewed reference speeds) and ``"feedforward"`` (the profile's own acceleration turned
+#: into pedal through the car's drive and brake force, plus a proportional speed loop:
+#: :func:`feedforward_pedal`).
+SPEED_LAWS = ("preview", "feedforward")
+DEFAULT_SPEED_LAW = "preview"
+#: [rad/rad], [rad/m] the Windsor simulator's heading and offset gains (law ``"eom"``).
+EOM_HEADING_GAIN = 1.1
+EOM_OFFSET_GAIN = 0.1
+#: [s] the Windsor simulator's steering lag (1 / (10 1/s)), the ``"eom"`` law's default.
+EOM_STEER_LAG_S = 0.1
+#: [rad] heading error at which the thesis law's tan(dpsi) is held (80 deg; the car counts as
+#: spun at 90 deg, so the law is exact wherever a lap is still valid).
+TAN_HEADING_LIMIT_RAD = math.radians(80.0)
+#: [s] longest reaction delay a lap's history buffer holds.
+MAX_REACTION_DELAY_S = 0.4
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class ModelMultipliers:
+    """The driver's belief about the car as multipliers on the true values (1.0 = exact).
+
+    Attributes:
+        mass: () [-] on the mass (the thesis's skill multiplier).
+        a: () [-] on the CG to front axle distance.
+        b: () [-] on the CG to rear axle distance.
+        c_front: () [-] on the effective front axle cornering stiffness.
+        c_rear: () [-] on the effective rear axle cornering stiffness.
+        roll_steer: () [-] on the roll-steer understeer per newton of lateral force.
+        understeer_gradient: () [-] on the understeer gradient that results.
+    """
+
+    mass: float = 1.0
+    a: float = 1.0
+    b: float = 1.0
+    c_front: float = 1.0
+    c_rear: float = 1.0
+    roll_steer: float = 1.0
+    understeer_gradient: float = 1.0
+
+
+#: The multiplier names (keys of ``multipliers`` dicts and TOML ``[internal_model]`` tables).
+MULTIPLIER_KEYS = tuple(f.name for f in dataclasses.fields(ModelMultipliers))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class InternalModel:
+    """The driver's belief about the car: a linear yaw-plane model (thesis sec. 3.1).
+
+    Attributes:
+        mass: () [kg] believed mass.
+        a: () [m] believed CG to front axle distance.
+        b: () [m] believed CG to rear axle distance.
+        c_front: () [N/rad] believed effective front axle cornering stiffness (with
+            compliance steer, :func:`diffveh.model.bicycle.axle_cornering_stiffness`).
+        c_rear: () [N/rad] believed effective rear axle cornering stiffness.
+        roll_steer: () [rad/N] believed roll-steer understeer per newton of lateral force,
+            ``(eps_f + eps_r)(h_cg - h_r) / K_phi``; times the believed mass it is
+            :func:`diffveh.model.bicycle.roll_steer_gradient`, so a believed mass scales it too.
+        understeer_scale: () [-] multiplier on the understeer gradient that results.
+    """
+
+    mass: float
+    a: float
+    b: float
+    c_front: float
+    c_rear: float
+    roll_steer: float
+    understeer_scale: float = 1.0
+
+    def understeer_gradient(self):
+        """() [rad per m/s^2] ``K_us,int = (m / L)(b / C_f - a / C_r) + roll steer``, the
+        linear model's (:func:`diffveh.model.bicycle.understeer_gradient`), times the scale."""
+        tyres = self.mass / (self.a + self.b) * (self.b / self.c_front - self.a / self.c_rear)
+        return (tyres + self.mass * self.roll_steer) * self.understeer_scale
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class DriverParams:
+    """Driver gains, human limitations and belief (every leaf a differentiable float).
+
+    Attributes:
+        xi: () [-] damping ratio of the desired offset decay.
+        omega: () [rad/s] natural frequency of the desired offset decay.
+        kp: () [rad m] curvature feedback gain K_p.
+        speed_gain: () [s^3/m^3] k_u in ``tanh(k_u e_u^3)``.
+        preview_base: () [m] constant part of the look-ahead distance.
+        preview_time: () [s] speed-proportional part of the look-ahead distance.
+        max_steer: () [rad] road-wheel steering limit (smooth).
+        reaction_delay_s: () [s] pure delay of the steering command (0 = none).
+        steer_lag_s: () [s] time constant of the first-order steering lag (0 = none).
+        aggression: () [-] fraction of the car's g-g-v envelope the driver's reference speed
+            uses (:func:`diffveh.driving.speed_profile.envelope_profile`; 1 = the car's limit). Only
+            the envelope profile reads it; the fixed-limit profile ignores it.
+        speed_kp: () [1/s] feedforward speed law: acceleration asked per m/s of speed error.
+        speed_lead_s: () [s] feedforward speed law: the reference is read ``u * speed_lead_s``
+            ahead of the car (to cover the delay from pedal to tyre force).
+        slip_limit: () [-] feedforward speed law: slip ratio, as a fraction of the tyre's
+            peak slip ratio, at which the slip control starts to take pedal away
+            (:func:`slip_control`).
+        multipliers: the :class:`ModelMultipliers` of the driver's internal model.
+        law: static; one of :data:`LAWS`.
+        speed_law: static; one of :data:`SPEED_LAWS`.
+    """
+
+    xi: float
+    omega: float
+    kp: float
+    speed_gain: float
+    preview_base: float
+    preview_time: float
+    max_steer: float
+    reaction_delay_s: float
+    steer_lag_s: float
+    aggression: float
+    speed_kp: float
+    speed_lead_s: float
+    slip_limit: float
+    multipliers: ModelMultipliers
+    law: str = dataclasses.field(default=DEFAULT_LAW, metadata={"static": True})
+    speed_law: str = dataclasses.field(default=DEFAULT_SPEED_LAW, metadata={"static": True})
+
+    def __post_init__(self):
+        if self.law not in LAWS:
+            raise ValueError(f"driver law {self.law!r}: expected one of {', '.join(LAWS)}")
+        if self.speed_law not in SPEED_LAWS:
+            raise ValueError(
+                f"driver speed law {self.speed_law!r}: expected one of {', '.join(SPEED_LAWS)}"
+            )
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class DriverState:
+    """What the driver remembers between steps (carried by the lap loop, not integrated).
+
+    Attributes:
+        history: (H,) [rad] past steering commands, newest first, one per step
+            (:func:`history_length`).
+        steer: () [rad] the steer applied at the last step (the lag's output).
+    """
+
+    history: jax.Array
+    steer: jax.Array
+
+
+#: Documented ranges of the driver's scalar leaves (input validation and optimiser bounds).
+BOUNDS = {
+    "xi": (0.2, 3.0),
+    "omega": (0.1, 5.0),
+    "kp": (0.0, 20.0),
+    "speed_gain": (0.01, 5.0),
+    "preview_base": (0.0, 50.0),
+    "preview_time": (0.0, 3.0),
+    "reaction_delay_s": (0.0, MAX_REACTION_DELAY_S),
+    "steer_lag_s": (0.0, 0.3),
+    "aggression": (0.3, 1.1),
+    "speed_kp": (0.0, 20.0),
+    "speed_lead_s": (0.0, 1.0),
+    "slip_limit": (0.3, 3.0),
+}
+#: Range of every internal-model multiplier.
+MULTIPLIER_BOUNDS = (0.25, 4.0)
+
+#: Default gains per law, chosen by the sweeps of ``scripts/tune_driver.py`` (docs/driver.md).
+#: The ``"eom"`` law does not use them (its gains are the ancestor's constants).
+DEFAULT_GAINS = {
+    "heilmeier": {"xi": 0.8, "omega": 4.0, "kp": 4.0},
+    "thesis": {"xi": 1.5, "omega": 5.0, "kp": 0.0},
+    "eom": {"xi": 0.8, "omega": 4.0, "kp": 4.0},
+}
+
+#: Named drivers (docs/driver.md gives the sources and the tuning). Each sets some of:
+#: ``law``, ``reaction_delay_s``, ``steer_lag_s``, ``multipliers``, and ``gains`` per law (a
+#: human with a delay adapts the loop gain, as the crossover model says, McRuer and Jex 1967;
+#: a law without an entry keeps :data:`DEFAULT_GAINS`).
+PROFILES = {
+    "machine": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0},
+    "limit": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0, "speed_law": "feedforward"},
+    "expert": {
+        "reaction_delay_s": 0.10,
+        "steer_lag_s": 0.05,
+        "aggression": 0.95,
+        "gains": {"heilmeier": {"xi": 0.6, "omega": 3.0, "kp": 2.0}},
+    },
+    "average": {
+        "reaction_delay_s": 0.20,
+        "steer_lag_s": 0.10,
+        "aggression": 0.85,
+        "multipliers": {"mass": 1.25},
+        "gains": {"heilmeier": {"xi": 0.8, "omega": 1.0, "kp": 1.0}},
+    },
+    "novice": {
+        "reaction_delay_s": 0.30,
+        "steer_lag_s": 0.15,
+        "aggression": 0.75,
+        "multipliers": {"mass": 1.5},
+        "gains": {"heilmeier": {"xi": 0.8, "omega": 1.0, "kp": 2.0}},
+    },
+    "thesis-1.0": {"law": "thesis", "multipliers": {"mass": 1.0}},
+    "thesis-1.25": {"law": "thesis", "multipliers": {"mass": 1.25}},
+    "thesis-1.5": {"law": "thesis", "multipliers": {"mass": 1.5}},
+}
+#: The human profiles of the setup-versus-driver study, most to least skilled.
+HUMAN_PROFILES = ("machine", "expert", "average", "novice")
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Preview:
+    """What the driver reads ahead.
+
+    Attributes:
+        kappa_target: () [1/m] target curvature (mean over the preview points).
+        v_target: () [m/s] target speed (smooth minimum over the preview points).
+        distance: () [m] look-ahead distance.
+    """
+
+    kappa_target: jax.Array
+    v_target: jax.Array
+    distance: jax.Array
+
+
+def multipliers_of(multipliers: dict | None = None) -> ModelMultipliers:
+    """:class:`ModelMultipliers` from a ``{key: value}`` dict (missing keys 1.0);
+    ``ValueError`` naming an unknown key."""
+    mult = dict(multipliers or {})
+    unknown = set(mult) - set(MULTIPLIER_KEYS)
+    if unknown:
+        raise ValueError(
+            f"internal model multipliers: unknown key(s) {sorted(unknown)}; expected "
+            + ", ".join(MULTIPLIER_KEYS)
+        )
+    return ModelMultipliers(**mult)
+
+
+def internal_model(vehicle, multipliers=1.0) -> InternalModel:
+    """The driver's internal model of ``vehicle`` (traceable).
+
+    Args:
+        vehicle: the true :class:`diffveh.model.vehicle.VehicleParams`.
+        multipliers: a :class:`ModelMultipliers`, a ``{key: value}`` dict, or a number (the
+            mass multiplier alone: 1.0 = perfect knowledge; the thesis uses 1.25 and 1.5).
+
+    Returns:
+        The :class:`InternalModel`.
+
+    Example:
+        >>> from diffveh.io.presets import default_car
+        >>> im = internal_model(default_car(), {"mass": 1.25})
+    """
+    if isinstance(multipliers, dict):
+        multipliers = multipliers_of(multipliers)
+    elif not isinstance(multipliers, ModelMultipliers):
+        multipliers = ModelMultipliers(mass=multipliers)
+    m = multipliers
+    cf, cr = bicycle.axle_cornering_stiffness(vehicle)
+    return InternalModel(
+        mass=vehicle.mass * m.mass,
+        a=vehicle.a * m.a,
+        b=vehicle.b * m.b,
+        c_front=cf * m.c_front,
+        c_rear=cr * m.c_rear,
+        roll_steer=bicycle.roll_steer_gradient(vehicle) / vehicle.mass * m.roll_steer,
+        understeer_scale=m.understeer_gradient,
+    )
+
+
+def profile_settings(name: str) -> dict:
+    """A copy of the settings of profile ``name`` (``ValueError`` naming the known ones)."""
+    if name not in PROFILES:
+        raise ValueError(f"driver profile {name!r}: expected one of {', '.join(PROFILES)}")
+    out = dict(PROFILES[name])
+    out["multipliers"] = dict(out.get("multipliers", {}))
+    out["gains"] = {k: dict(v) for k, v in out.get("gains", {}).items()}
+    return out
+
+
+def make_driver(
+    vehicle,
+    skill=None,
+    multipliers: dict | None = None,
+    *,
+    law: str | None = None,
+    profile: str | None = None,
+    speed_law: str | None = None,
+    **gains,
+) -> DriverParams:
+    """A driver for ``vehicle``: law defaults, then the profile, then the arguments.
+
+    Args:
+        vehicle: the car (its steering limit is the driver's).
+        skill: the mass multiplier of the internal model (default: the profile's, else 1.0).
+        multipliers: other internal-model multipliers (:data:`MULTIPLIER_KEYS`).
+        law: one of :data:`LAWS` (default: the profile's, else :data:`DEFAULT_LAW`).
+        profile: one of :data:`PROFILES`.
+        speed_law: one of :data:`SPEED_LAWS` (default: the profile's, else
+            :data:`DEFAULT_SPEED_LAW`).
+        **gains: any scalar leaf of :class:`DriverParams` (``xi``, ``reaction_delay_s``, ...).
+
+    Example:
+        >>> from diffveh.io.presets import default_car
+        >>> drv = make_driver(default_car(), profile="novice", law="thesis")
+        >>> drv = make_driver(default_car(), skill=1.5, kp=3.0)
+    """
+    prof = profile_settings(profile) if profile is not None else {"multipliers": {}, "gains": {}}
+    profile_law = prof.pop("law", DEFAULT_LAW)
+    profile_speed_law = prof.pop("speed_law", DEFAULT_SPEED_LAW)
+    speed_law = profile_speed_law if speed_law is None else speed_law
+    if speed_law not in SPEED_LAWS:
+        raise ValueError(f"driver speed law {speed_law!r}: expected one of {', '.join(SPEED_LAWS)}")
+    law = profile_law if law is None else law
+    if law not in LAWS:
+        raise ValueError(f"driver law {law!r}: expected one of {', '.join(LAWS)}")
+    values = {
+        **DEFAULT_GAINS[law],
+        "speed_gain": 0.2,
+        "preview_base": 5.0,
+        "preview_time": 0.5,
+        "max_steer": vehicle.steering.max_steer,
+        "reaction_delay_s": 0.0,
+        "steer_lag_s": EOM_STEER_LAG_S if law == "eom" else 0.0,
+        "aggression": 1.0,
+        "speed_kp": 2.0,
+        "speed_lead_s": 0.0,
+        "slip_limit": 0.9,
+    }
+    unknown = set(gains) - set(values)
+    if unknown:
+        raise ValueError(f"driver: unknown setting(s) {sorted(unknown)}; expected {sorted(values)}")
+    mult = prof.pop("multipliers")
+    values.update(prof.pop("gains").get(law, {}))
+    values.update(prof)
+    values.update(gains)
+    if skill is not None:
+        mult["mass"] = skill
+    mult.update(multipliers or {})
+    return DriverParams(multipliers=multipliers_of(mult), law=law, speed_law=speed_law, **values)
+
+
+def validate(driver: DriverParams, where: str = "driver") -> DriverParams:
+    """Check concrete values against :data:`BOUNDS` and :data:`MULTIPLIER_BOUNDS`;
+    ``ValueError`` naming the setting."""
+    for name, (lo, hi) in BOUNDS.items():
+        val = float(getattr(driver, name))
+        if not (lo <= val <= hi):
+            raise ValueError(f"{where}: {name} = {val} is outside its range [{lo}, {hi}]")
+    lo, hi = MULTIPLIER_BOUNDS
+    for name in MULTIPLIER_KEYS:
+        val = float(getattr(driver.multipliers, name))
+        if not (lo <= val <= hi):
+            raise ValueError(
+                f"{where}: internal-model multiplier {name} = {val} is outside its range "
+                f"[{lo}, {hi}]"
+            )
+    return driver
+
+
+def _safe_speed(u):
+    """Forward speed bounded smoothly below by ~1 m/s for the divisions by u."""
+    return smooth_max(u, 1.0, 0.5)
+
+
+def preview_distance(driver: DriverParams, u):
+    """() [m] look-ahead distance ``preview_base + preview_time * u`` (thesis eq. 4.3)."""
+    return driver.preview_base + driver.preview_time * smooth_max(u, 0.0, 0.1)
+
+
+def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, kappa_target):
+    """Road-wheel steer command [rad] of the driver's law (module docstring), before the
+    human delay and lag.
+
+    Args:
+        driver: gains and law.
+        model: the driver's :class:`InternalModel` of the car (:func:`internal_model`).
+        d: [m] lateral offset from the reference line, left positive.
+        dpsi: [rad] heading error psi - psi_track.
+        u: [m/s] forward speed.
+        r: [rad/s] yaw rate.
+        kappa_target: [1/m] previewed target curvature.
+
+    Returns:
+        steer [rad], smoothly limited to ``max_steer``.
+    """
+    us = _safe_speed(u)
+    wheelbase = model.a + model.b  # the wheelbase the driver believes in
+    k_us = model.understeer_gradient()
+    if driver.law == "thesis":
+        # thesis eq. 3.10 in ISO signs (its d and dpsi point from the car to the line)
+        tan_h = jnp.tan(jnp.clip(dpsi, -TAN_HEADING_LIMIT_RAD, TAN_HEADING_LIMIT_RAD))
+        correction = 2.0 * driver.xi * driver.omega * us * tan_h + driver.omega**2 * d
+        delta = wheelbase * kappa_target - k_us * correction + driver.kp * (kappa_target - r / us)
+    elif driver.law == "heilmeier":
+        damping = 2.0 * driver.xi * driver.omega * us * fastmath.sin(dpsi)
+        kappa_c = -(damping + driver.omega**2 * d) / us**2
+        kappa_ref = kappa_target + kappa_c
+        delta = (wheelbase + k_us * us**2) * kappa_ref + driver.kp * (kappa_ref - r / us)
+    else:  # "eom": the Windsor simulator's law; its lag is the steering-lag stage
+        delta = wheelbase * kappa_target - EOM_HEADING_GAIN * dpsi - EOM_OFFSET_GAIN * d
+    return driver.max_steer * jnp.tanh(delta / driver.max_steer)
+
+
+def history_length(dt: float) -> int:
+    """Static length of the command history for a time step ``dt`` [s]: enough for
+    :data:`MAX_REACTION_DELAY_S` plus the interpolation's second point."""
+    return math.ceil(MAX_REACTION_DELAY_S / dt - 1e-9) + 2
+
+
+def initial_driver_state(command, dt: float) -> DriverState:
+    """A driver who has been steering ``command`` [rad] for as long as it remembers."""
+    command = jnp.asarray(command)
+    return DriverState(history=jnp.full((history_length(dt),), command), steer=command)
+
+
+def human_steer(driver: DriverParams, state: DriverState, command, dt: float):
+    """The steer applied this step: ``command`` through the reaction delay and the steering
+    lag (module docstring). Returns ``(steer, next DriverState)``.
+
+    The delay reads the history at ``reaction_delay_s / dt`` steps back (clipped to the
+    buffer), interpolating linearly between the two nearest entries.
+    """
+    n = state.history.shape[0]
+    history = jnp.concatenate([jnp.reshape(command, (1,)), state.history[:-1]])
+    pos = jnp.clip(driver.reaction_delay_s / dt, 0.0, n - 2.0)
+    k = jax.lax.stop_gradient(jnp.floor(pos)).astype(jnp.int32)
+    frac = pos - k
+    c_k = jax.lax.dynamic_index_in_dim(history, k, keepdims=False)
+    c_k1 = jax.lax.dynamic_index_in_dim(history, k + 1, keepdims=False)
+    delayed = c_k + frac * (c_k1 - c_k)
+    lag = driver.steer_lag_s
+    has_lag = lag > 0.0
+    decay = jnp.where(has_lag, jnp.exp(-dt / jnp.where(has_lag, lag, 1.0)), 0.0)
+    steer = delayed + decay * (state.steer - delayed)
+    return steer, DriverState(history=history, steer=steer)
+
+
+def feedforward_pedal(
+    driver: DriverParams, mass, v_target, a_target, u, resistance, drive_force, brake_force
+):
+    """Pedal t in [-1, 1] of the ``"feedforward"`` speed law.
+
+    The force the car needs to follow the profile, ``F = m (a_ref + k (v_ref - u)) + R(u)``
+    (the profile's acceleration ``a_ref = v dv/ds``, a proportional speed loop of gain
+    ``speed_kp``, and the drag and rolling resistance ``R``), over the largest drive force
+    (throttle) or brake force (brake) the car has now. The two scales are blended by a
+    logistic of ``F`` over 50 N so that the pedal is smooth through ``F = 0``.
+
+    Args:
+        driver: gains.
+        mass: [kg] mass the driver reckons with (its internal model's, with the wheels'
+            spin inertia).
+        v_target, a_target: [m/s], [m/s^2] reference speed and acceleration ahead.
+        u: [m/s] forward speed.
+        resistance: [N] drag plus rolling resistance at ``u``.
+        drive_force, brake_force: [N] full-throttle drive force in the current gear and
+            full-pedal brake force (both > 0).
+    """
+    force = mass * (a_target + driver.speed_kp * (v_target - u)) + resistance
+    w = jax.nn.sigmoid(force / 50.0)
+    pedal = force * (w / drive_force + (1.0 - w) / brake_force)
+    return smooth_clip(pedal, -1.0, 1.0, 0.02)
+
+
+#: [-] width of the slip control's fade (normalised slip from onset to no pedal).
+SLIP_CONTROL_WIDTH = 0.3
+
+
+def slip_control(driver: DriverParams, pedal, rho, driven):
+    """Traction control and ABS of the feedforward speed law: the pedal faded out as the
+    tyres pass their peak.
+
+    ``rho`` (4,) is each wheel's slip ratio over its peak slip ratio (1 at the peak of the
+    longitudinal curve of :func:`diffveh.model.tire.combined`; the slip angle is not counted, see
+    :func:`diffveh.sim.simulate._normalised_slip`).
+    Throttle is faded by a smoothstep from ``rho = slip_limit`` on the driven wheels to none
+    ``SLIP_CONTROL_WIDTH`` later; brake likewise on all four wheels. The two are blended by a
+    logistic of the pedal (smooth through 0). A spinning or locking wheel gives less force
+    than one at its peak, and no side force: a limit driver (or its car's TC and ABS) keeps
+    the tyres near the peak.
+    """
+    soft = 0.05  # [-] smooth maximum over the wheels (log-sum-exp)
+    rho_drive = soft * jax.nn.logsumexp(rho / soft, b=driven)
+    rho_all = soft * jax.nn.logsumexp(rho / soft) - soft * jnp.log(4.0)
+    fade_drive = 1.0 - smoothstep((rho_drive - driver.slip_limit) / SLIP_CONTROL_WIDTH)
+    fade_brake = 1.0 - smoothstep((rho_all - driver.slip_limit) / SLIP_CONTROL_WIDTH)
+    w = jax.nn.sigmoid(pedal / 0.01)
+    return pedal * (w * fade_drive + (1.0 - w) * fade_brake)
+
+
+def reference_ahead(driver: DriverParams, track: Track, v_ref, s, u):
+    """Reference speed [m/s] and acceleration [m/s^2] ``u * speed_lead_s`` ahead of ``s``."""
+    s_lead = s + driver.speed_lead_s * smooth_max(u, 0.0, 0.1)
+    ds = track.ds
+    v0 = periodic_interp(v_ref, track.length, s_lead)
+    v1 = periodic_interp(v_ref, track.length, s_lead + ds)
+    return v0, (v1 * v1 - v0 * v0) / (2.0 * ds)
+
+
+def longitudinal_control(driver: DriverParams, v_target, u):
+    """Pedal t in [-1, 1]: ``tanh(k_u (v_target - u)^3)`` (thesis eq. 3.11)."""
+    e = v_target - u
+    return jnp.tanh(driver.speed_gain * e * e * e)
+
+
+def preview(driver: DriverParams, track: Track, v_ref, s, u, sharpness=0.2) -> Preview:
+    """Read the track ahead at the preview points (static shape, :data:`PREVIEW_FRACTIONS`).
+
+    Args:
+        driver: gives the look-ahead distance.
+        track: the processed track.
+        v_ref: (M,) [m/s] reference speed at ``track.s``.
+        s: () [m] current arc length.
+        u: () [m/s] forward speed.
+        sharpness: [m/s] width of the smooth minimum of the previewed speeds
+            (``-w log(mean(exp(-v / w)))``: between the minimum and the mean, at most
+            ``w log 8`` = 0.4 m/s above the minimum).
+
+    Returns:
+        :class:`Preview`.
+    """
+    dist = preview_distance(driver, u)
+    s_pts = s + jnp.asarray(PREVIEW_FRACTIONS) * dist
+    kappa = interpolate(track, s_pts).curvature
+    v = periodic_interp(v_ref, track.length, s_pts)
+    v_min = -sharpness * jax.nn.logsumexp(-v / sharpness, b=1.0 / v.shape[0])
+    return Preview(kappa_target=jnp.mean(kappa), v_target=v_min, distance=dist)

@@ -1,0 +1,443 @@
+"""Vehicle parameters from and to TOML files, and name-or-path resolution (:func:`get_vehicle`).
+
+File format: flat ``key = value`` pairs, SI units with the unit in the key name (engine
+speeds in rpm, the one non-SI unit, converted here). Every key is optional; missing keys come
+from the base preset named by ``preset`` (default ``"default"``). Example::
+
+    preset = "default"            # base vehicle (diffveh.io.presets)
+    mass_kg = 1250.0
+    cg_height_m = 0.52
+    roll_front_share = 0.65       # sets the anti-roll bars, keeping the total roll stiffness
+    weight_front_share = 0.52     # moves the mass centre at fixed wheelbase (b / L)
+    tire_set = "S1"               # Pacejka '89 set by name ...
+    tire_a3 = 1700.0              # ... with single coefficients overridden (formula units)
+
+Unknown keys, wrong types, non-finite and out-of-range values are rejected with a
+``ValueError`` naming the file, the key and what was expected. :func:`save_vehicle_toml` writes
+every key (a complete, self-contained file) and never overwrites an existing file.
+
+Example:
+    >>> import tempfile, pathlib
+    >>> from diffveh.io.presets import default_car
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> path = save_vehicle_toml(default_car(), folder / "car.toml")
+    >>> p = load_vehicle_toml(path)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from diffveh.io import presets
+from diffveh.io.output import write_new_text
+from diffveh.model import tire
+from diffveh.model.vehicle import (
+    VehicleParams,
+    get_field,
+    replace_fields,
+    with_roll_front_share,
+    with_weight_front_share,
+)
+
+__all__ = ["FIELDS", "get_vehicle", "load_vehicle_toml", "save_vehicle_toml", "vehicle_to_toml"]
+
+_RPM = 2.0 * math.pi / 60.0
+_DEG_PER_KN = math.pi / 180.0 / 1000.0  # deg/kN -> rad/N
+
+
+@dataclasses.dataclass(frozen=True)
+class _Field:
+    """One TOML key: the VehicleParams field it sets, unit factor, allowed range, meaning."""
+
+    key: str
+    field: str
+    lo: float
+    hi: float
+    doc: str
+    lo_open: bool = False  # lo excluded
+    hi_open: bool = False  # hi excluded
+    factor: float = 1.0  # internal value = file value * factor
+    array: bool = False
+
+    def expected(self) -> str:
+        lo = "(" if self.lo_open else "["
+        hi = ")" if self.hi_open else "]"
+        what = "a list of finite numbers" if self.array else "a finite number"
+        return f"{what} in {lo}{self.lo:g}, {self.hi:g}{hi}"
+
+    def ok(self, x: float) -> bool:
+        above = x > self.lo if self.lo_open else x >= self.lo
+        below = x < self.hi if self.hi_open else x <= self.hi
+        return math.isfinite(x) and above and below
+
+
+def _f(key, field, lo, hi, doc, **kw):
+    return _Field(key=key, field=field, lo=lo, hi=hi, doc=doc, **kw)
+
+
+FIELDS: tuple[_Field, ...] = (
+    _f("mass_kg", "mass", 0, 1e5, "total vehicle mass", lo_open=True),
+    _f("roll_inertia_kg_m2", "i_xx", 0, 1e6, "roll moment of inertia", lo_open=True),
+    _f("pitch_inertia_kg_m2", "i_yy", 0, 1e6, "pitch moment of inertia", lo_open=True),
+    _f("yaw_inertia_kg_m2", "i_zz", 0, 1e6, "yaw moment of inertia", lo_open=True),
+    _f("cg_to_front_axle_m", "a", 0, 10, "mass centre to front axle", lo_open=True),
+    _f("cg_to_rear_axle_m", "b", 0, 10, "mass centre to rear axle", lo_open=True),
+    _f("track_front_m", "track_front", 0, 5, "front track width", lo_open=True),
+    _f("track_rear_m", "track_rear", 0, 5, "rear track width", lo_open=True),
+    _f("cg_height_m", "h_cg", 0, 5, "mass-centre height", lo_open=True),
+    _f("roll_centre_height_front_m", "h_rc_front", -1, 5, "front roll-centre height"),
+    _f("roll_centre_height_rear_m", "h_rc_rear", -1, 5, "rear roll-centre height"),
+    _f(
+        "spring_rate_front_n_per_m",
+        "k_spring_front",
+        0,
+        1e7,
+        "front corner spring rate",
+        lo_open=True,
+    ),
+    _f(
+        "spring_rate_rear_n_per_m", "k_spring_rear", 0, 1e7, "rear corner spring rate", lo_open=True
+    ),
+    _f("damper_front_n_s_per_m", "c_damper_front", 0, 1e6, "front corner damper"),
+    _f("damper_rear_n_s_per_m", "c_damper_rear", 0, 1e6, "rear corner damper"),
+    _f("arb_front_nm_per_rad", "k_arb_front", 0, 1e7, "front anti-roll bar (axle roll stiffness)"),
+    _f("arb_rear_nm_per_rad", "k_arb_rear", 0, 1e7, "rear anti-roll bar (axle roll stiffness)"),
+    _f("wheel_radius_m", "wheel_radius", 0, 2, "tyre rolling radius", lo_open=True),
+    _f("wheel_inertia_kg_m2", "wheel_inertia", 0, 100, "spin inertia of one wheel", lo_open=True),
+    _f(
+        "engine_speed_rpm",
+        "engine_speeds",
+        0,
+        30000,
+        "engine speeds of the full-load map",
+        factor=_RPM,
+        array=True,
+    ),
+    _f(
+        "engine_full_load_torque_nm",
+        "engine_torques",
+        0,
+        1e5,
+        "full-load engine torque",
+        array=True,
+    ),
+    _f(
+        "engine_min_rpm",
+        "engine_min_speed",
+        0,
+        30000,
+        "engine speed held while the clutch slips",
+        factor=_RPM,
+    ),
+    _f("shift_rpm", "shift_speed", 0, 30000, "up-shift engine speed", factor=_RPM, lo_open=True),
+    _f(
+        "gear_ratios",
+        "gear_ratios",
+        0,
+        100,
+        "gearbox ratios, engine / output speed",
+        array=True,
+        lo_open=True,
+    ),
+    _f("final_drive", "final_drive", 0, 100, "final-drive ratio", lo_open=True),
+    _f(
+        "driveline_efficiency",
+        "driveline_efficiency",
+        0,
+        1,
+        "driveline torque efficiency",
+        lo_open=True,
+    ),
+    _f("drive_front_share", "drive_front_share", 0, 1, "share of drive torque on the front axle"),
+    _f("brake_torque_max_nm", "brake_torque_max", 0, 1e6, "total brake torque at full pedal"),
+    _f("brake_bias_front", "brake_bias_front", 0, 1, "share of brake torque on the front axle"),
+    _f("drag_area_m2", "drag_area", 0, 100, "aerodynamic drag area Cd*A"),
+    _f("air_density_kg_m3", "air_density", 0, 10, "air density"),
+    _f("rolling_resistance", "rolling_resistance", 0, 1, "rolling-resistance coefficient"),
+    _f(
+        "max_steer_rad",
+        "max_steer",
+        0,
+        math.pi / 2,
+        "road-wheel steering range",
+        lo_open=True,
+        hi_open=True,
+    ),
+    # Balance levers (diffveh.model.steering, diffveh.model.wheel; docs/physics.md "Balance
+    # levers").
+    _f(
+        "roll_steer_front",
+        "roll_steer_front",
+        -0.3,
+        0.3,
+        "front roll steer, + = understeer [rad/rad]",
+    ),
+    _f(
+        "roll_steer_rear", "roll_steer_rear", -0.3, 0.3, "rear roll steer, + = understeer [rad/rad]"
+    ),
+    _f(
+        "compliance_steer_front_deg_per_kn",
+        "compliance_steer_front",
+        -0.5,
+        0.5,
+        "front lateral-force compliance steer, + = understeer",
+        factor=_DEG_PER_KN,
+    ),
+    _f(
+        "compliance_steer_rear_deg_per_kn",
+        "compliance_steer_rear",
+        -0.5,
+        0.5,
+        "rear lateral-force compliance steer, + = understeer",
+        factor=_DEG_PER_KN,
+    ),
+    _f(
+        "cornering_scale_front",
+        "cornering_scale_front",
+        0.5,
+        2.0,
+        "front cornering-stiffness scale",
+    ),
+    _f("cornering_scale_rear", "cornering_scale_rear", 0.5, 2.0, "rear cornering-stiffness scale"),
+    _f(
+        "relaxation_length_lateral_m",
+        "relaxation_length_lateral",
+        0.05,
+        3.0,
+        "lateral tyre relaxation length",
+    ),
+    _f(
+        "relaxation_length_longitudinal_m",
+        "relaxation_length_longitudinal",
+        0.05,
+        3.0,
+        "longitudinal tyre relaxation length",
+    ),
+    _f("carcass_damping_s", "carcass_damping", 0.0, 0.02, "tyre carcass damping / stiffness"),
+)
+_BY_KEY = {f.key: f for f in FIELDS}
+_TIRE_FIELDS = tuple(f.name for f in dataclasses.fields(tire.TireParams))
+_TIRE_KEYS = {f"tire_{name}": name for name in _TIRE_FIELDS}
+_SPECIAL = ("preset", "tire_set", "roll_front_share", "weight_front_share")
+
+
+def _bad(path, key, expected, got) -> ValueError:
+    return ValueError(f"{path}: key '{key}': expected {expected}, got {got!r}")
+
+
+def _number(path, key, value, expected) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise _bad(path, key, expected, value)
+    return float(value)
+
+
+def _checked(path, spec: _Field, value):
+    """Validated internal value (scalar or array) for one key."""
+    if spec.array:
+        if not isinstance(value, list) or not value:
+            raise _bad(path, spec.key, spec.expected(), value)
+        xs = [_number(path, spec.key, v, spec.expected()) for v in value]
+        for x in xs:
+            if not spec.ok(x):
+                raise _bad(path, spec.key, spec.expected(), value)
+        return jnp.asarray(np.asarray(xs) * spec.factor, dtype=float)
+    x = _number(path, spec.key, value, spec.expected())
+    if not spec.ok(x):
+        raise _bad(path, spec.key, spec.expected(), value)
+    return jnp.asarray(x * spec.factor, dtype=float)
+
+
+def _string(path, key, value) -> str:
+    if not isinstance(value, str):
+        raise _bad(path, key, "a string", value)
+    return value
+
+
+def _params_from_table(table: dict, path) -> VehicleParams:
+    unknown = [k for k in table if k not in _BY_KEY and k not in _TIRE_KEYS and k not in _SPECIAL]
+    if unknown:
+        allowed = ", ".join([*_SPECIAL, *_BY_KEY, "tire_<coefficient>"])
+        raise ValueError(
+            f"{path}: unknown key '{unknown[0]}' (a value or a table); allowed keys: {allowed}"
+        )
+    base_name = _string(path, "preset", table.get("preset", "default"))
+    try:
+        params = presets.get_preset(base_name)
+    except ValueError as err:
+        raise ValueError(f"{path}: key 'preset': {err}") from None
+    changes = {}
+    for key, value in table.items():
+        if key in _BY_KEY:
+            changes[_BY_KEY[key].field] = _checked(path, _BY_KEY[key], value)
+    params = replace_fields(params, **changes)
+
+    tp = params.wheels.tire
+    if "tire_set" in table:
+        try:
+            tp = tire.load_tire_set(_string(path, "tire_set", table["tire_set"]))
+        except ValueError as err:
+            raise ValueError(f"{path}: key 'tire_set': {err}") from None
+    overrides = {}
+    for key, name in _TIRE_KEYS.items():
+        if key in table:
+            x = _number(path, key, table[key], "a finite number (formula units)")
+            if not math.isfinite(x):
+                raise _bad(path, key, "a finite number (formula units)", table[key])
+            overrides[name] = jnp.asarray(x, dtype=float)
+    params = replace_fields(params, tire=dataclasses.replace(tp, **overrides))
+
+    _check_consistency(params, path, table)
+    # Derived levers, after the plain keys (the roll split keeps the file's total roll
+    # stiffness): weight split first, since it moves a and b.
+    for key, setter, expected in (
+        ("weight_front_share", with_weight_front_share, "a number"),
+        ("roll_front_share", with_roll_front_share, "a number in (0, 1)"),
+    ):
+        if key in table:
+            share = _number(path, key, table[key], expected)
+            try:
+                params = setter(params, share)
+            except ValueError as err:
+                raise ValueError(f"{path}: key '{key}': {err}") from None
+    return params
+
+
+def _check_consistency(params: VehicleParams, path, table) -> None:
+    """Cross-field checks that single-key ranges cannot express."""
+    speeds = np.asarray(params.powertrain.engine_speeds)
+    torques = np.asarray(params.powertrain.engine_torques)
+    if speeds.size < 2 or np.any(np.diff(speeds) <= 0):
+        raise _bad(
+            path,
+            "engine_speed_rpm",
+            "at least 2 strictly increasing speeds",
+            table.get("engine_speed_rpm", list(speeds / _RPM)),
+        )
+    if speeds.shape != torques.shape:
+        raise ValueError(
+            f"{path}: keys 'engine_speed_rpm' and 'engine_full_load_torque_nm': expected lists "
+            f"of the same length, got {speeds.size} and {torques.size}"
+        )
+    for key, h in (
+        ("roll_centre_height_front_m", params.suspension.h_rc_front),
+        ("roll_centre_height_rear_m", params.suspension.h_rc_rear),
+    ):
+        if float(h) >= float(params.h_cg):
+            raise _bad(
+                path, key, f"a height below cg_height_m = {float(params.h_cg):g} m", float(h)
+            )
+
+
+def read_toml(path: Path, what: str) -> dict:
+    """The table of a TOML file; ``FileNotFoundError`` / ``ValueError`` naming the file."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: {what} not found")
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: not valid TOML: {err}") from None
+
+
+def load_vehicle_toml(path: str | os.PathLike) -> VehicleParams:
+    """Read vehicle parameters from a TOML file (module docstring for the format).
+
+    Args:
+        path: the file.
+
+    Returns:
+        The :class:`~diffveh.model.vehicle.VehicleParams`.
+
+    Raises:
+        FileNotFoundError: the file does not exist (message names it).
+        ValueError: invalid TOML, unknown key, wrong type, non-finite or out-of-range value
+            (message names the file, the key and what was expected).
+
+    Example:
+        >>> # p = load_vehicle_toml("my_car.toml")
+    """
+    p = Path(path)
+    return _params_from_table(read_toml(p, "vehicle parameter file"), p)
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def _tire_set_of(tp: tire.TireParams) -> tuple[str, dict[str, float]]:
+    """Shipped set name that matches best and the coefficients that differ from it."""
+    best = None
+    for set_id in tire.tire_set_names():
+        ref = tire.load_tire_set(set_id)
+        diff = {
+            n: float(getattr(tp, n))
+            for n in _TIRE_FIELDS
+            if float(getattr(tp, n)) != float(getattr(ref, n))
+        }
+        if best is None or len(diff) < len(best[1]):
+            best = (set_id.split("_", 1)[0], diff)
+    return best
+
+
+def vehicle_to_toml(params: VehicleParams, title: str = "diffveh vehicle parameters") -> str:
+    """TOML text of a parameter set (every key; round-trips through :func:`load_vehicle_toml`)."""
+    lines = [f"# {title}", "# SI units (engine speeds in rpm); the unit is part of each key.", ""]
+    lines.append('preset = "default"  # base for any key missing from this file')
+    set_name, diff = _tire_set_of(params.wheels.tire)
+    lines.append(f'tire_set = "{set_name}"  # Pacejka 89 coefficient set (diffveh.model.tire)')
+    for name, value in diff.items():
+        lines.append(f"tire_{name} = {_fmt(value)}  # override of set {set_name}")
+    lines.append("")
+    for spec in FIELDS:
+        value = np.asarray(get_field(params, spec.field), dtype=float) / spec.factor
+        lines.append(f"# {spec.doc}")
+        if spec.array:
+            lines.append(f"{spec.key} = [{', '.join(_fmt(v) for v in value.ravel())}]")
+        else:
+            lines.append(f"{spec.key} = {_fmt(value)}")
+    return "\n".join(lines) + "\n"
+
+
+def save_vehicle_toml(params: VehicleParams, path: str | os.PathLike) -> Path:
+    """Write parameters to a new TOML file (never overwrites; atomic).
+
+    Args:
+        params: one car's parameters (concrete).
+        path: requested file; if it exists, the first free ``name-N.toml`` beside it is used.
+
+    Returns:
+        The path actually written.
+
+    Example:
+        >>> # written = save_vehicle_toml(default_car(), "out/car.toml")
+    """
+    return write_new_text(path, vehicle_to_toml(params))
+
+
+def get_vehicle(name_or_toml_path: str | os.PathLike) -> VehicleParams:
+    """A preset by name (``default``, ``understeer``, ``oversteer``) or a TOML file by path.
+
+    Raises:
+        ValueError: neither a preset name nor an existing ``.toml`` file (or an invalid file).
+        FileNotFoundError: a ``.toml`` path that does not exist.
+
+    Example:
+        >>> p = get_vehicle("understeer")
+    """
+    text = str(name_or_toml_path)
+    if text.strip().lower() in presets.PRESETS:
+        return presets.get_preset(text)
+    path = Path(text)
+    if path.suffix.lower() == ".toml" or path.is_file():
+        return load_vehicle_toml(path)
+    raise ValueError(
+        f"unknown vehicle {text!r}: not a preset ({', '.join(presets.PRESETS)}) "
+        "and not a .toml file"
+    )

@@ -1,0 +1,375 @@
+"""Batched laps: a (parameters x driver skills) grid as one ``vmap``-ed computation.
+
+A sweep flattens its grid to one batch axis, in ``itertools.product`` order over the swept
+parameters (in the order given; the last one varies fastest) and then the driver skills
+(fastest of all): point ``i`` of a grid with values ``v1 (n1), v2 (n2)`` and skills ``s (k)``
+is ``(v1[i // (n2 k)], v2[(i // k) % n2], s[i % k])``. The whole batch runs as one jitted
+``vmap`` of the pure lap (:func:`diffveh.sim.simulate.lap_function`) with one compilation: the
+number of steps is fixed at the slowest speed-profile limits of the grid.
+
+:func:`batched_lap_function` is the batch-axis function on its own (arrays with a leading
+batch axis in, a batched :class:`~diffveh.sim.simulate.LapResult` out), kept separate from the
+grid bookkeeping so that it can be sharded over devices.
+
+Grid names are the optimisable parameters of :mod:`diffveh.sim.parameters` (``roll_front_share``,
+``xi``, ``omega``, ``kp``, ``a_lat_max``, ``a_brake_max``, ``a_drive_max``) or any other
+scalar parameter leaf it knows (:data:`diffveh.sim.parameters.EXTRA_NAMES`: ``speed_gain``,
+``preview_base``, ``preview_time``, ``v_max``, and scalar vehicle fields such as ``mass`` or
+``h_cg``); every value is checked against the documented bounds. When a vehicle field is
+swept, each point's driver model is rebuilt from that point's car (the skill multiplies the
+believed mass of the car actually driven).
+
+Example:
+    >>> rows = sweep(track, car, {"roll_front_share": np.linspace(0.3, 0.7, 5)},
+    ...              skills=[1.0, 1.5])
+    >>> len(rows)
+    10
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import NamedSharding, PartitionSpec
+
+from diffveh.driving import driver as drv
+from diffveh.driving import speed_profile as sp
+from diffveh.driving.track import Track
+from diffveh.model import envelope, vehicle
+from diffveh.sim import devices, metrics, parameters, simulate
+
+#: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records.
+#: The batch's lap settings: Euler at 2 ms, coarse records, and the early exit (the batch ends
+#: with its slowest lap, not at the step budget; sweeps are not reverse-differentiated).
+SWEEP_CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, early_exit=True)
+_DEFAULT_LIMITS = sp.SpeedProfileParams()
+
+
+def parse_param_spec(text: str, flag: str = "--param") -> tuple[str, np.ndarray]:
+    """``NAME=LO:HI:N`` (N evenly spaced values, ends included) or ``NAME=V`` or
+    ``NAME=V1,V2,...`` -> (name, values). ``ValueError`` naming ``flag`` if malformed."""
+    if "=" not in text:
+        raise ValueError(f"{flag} {text!r}: expected NAME=LO:HI:N, e.g. roll_front_share=0.3:0.7:9")
+    name, _, rhs = text.partition("=")
+    name = name.strip()
+    rhs = rhs.strip()
+    if not name or not rhs:
+        raise ValueError(f"{flag} {text!r}: expected NAME=LO:HI:N, e.g. roll_front_share=0.3:0.7:9")
+    try:
+        if ":" in rhs:
+            parts = rhs.split(":")
+            if len(parts) != 3:
+                raise ValueError("three fields")
+            lo, hi = float(parts[0]), float(parts[1])
+            n_txt = parts[2].strip()
+            n = int(n_txt)
+            if str(n) != n_txt.lstrip("+") or n < 1:
+                raise ValueError("count")
+            if n == 1 and lo != hi:
+                raise ValueError("count")
+            values = np.linspace(lo, hi, n)
+        else:
+            values = np.array([float(v) for v in rhs.split(",")])
+    except ValueError:
+        raise ValueError(
+            f"{flag} {text!r}: expected NAME=LO:HI:N with numbers LO, HI and a whole count "
+            "N >= 1 (N = 1 needs LO = HI), or NAME=V1,V2,..."
+        ) from None
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{flag} {text!r}: values must be finite numbers")
+    return name, values
+
+
+def parse_skills(text: str | Sequence[float], flag: str = "--driver-skill") -> np.ndarray:
+    """Comma-separated positive skill multipliers -> array (``ValueError`` naming ``flag``)."""
+    if isinstance(text, str):
+        try:
+            vals = [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(
+                f"{flag} {text!r}: expected comma-separated positive numbers, e.g. 1.0,1.25,1.5"
+            ) from None
+    else:
+        vals = [float(v) for v in text]
+    if not vals:
+        raise ValueError(f"{flag}: no driver skill given")
+    for v in vals:
+        if not (v > 0 and math.isfinite(v)):
+            raise ValueError(
+                f"{flag}: skill multiplier {v:g} is not a positive number (1.0 = perfect model)"
+            )
+    return np.array(vals, dtype=float)
+
+
+def check_grid(
+    grid: Mapping[str, Sequence[float]], car: vehicle.VehicleParams, flag: str = "--param"
+) -> dict[str, np.ndarray]:
+    """Validate grid names and values against the documented bounds (``ValueError``)."""
+    names = parameters.check_names(list(grid), allow_extra=True, flag=flag) if grid else ()
+    bounds = parameters.all_bounds(car)
+    out = {}
+    for n in names:
+        vals = np.atleast_1d(np.asarray(grid[n], dtype=float))
+        if vals.ndim != 1 or vals.size == 0:
+            raise ValueError(f"{flag} {n}: expected a non-empty list of values")
+        for v in vals:
+            parameters.check_value(n, v, bounds[n], flag=f"{flag} {n}")
+        out[n] = vals
+    return out
+
+
+def grid_points(
+    grid: Mapping[str, Sequence[float]], skills: Sequence[float]
+) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """Flatten a grid to one batch axis (order: module docstring).
+
+    Returns:
+        (names, values (B, P), skills (B,)) with B = prod(len(v)) * len(skills).
+    """
+    names = tuple(grid)
+    axes = [np.asarray(grid[n], dtype=float) for n in names] + [np.asarray(skills, dtype=float)]
+    pts = np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, len(axes))
+    return names, pts[:, :-1], pts[:, -1].copy()
+
+
+def slowest_limits(limits: sp.SpeedProfileParams, names, values: np.ndarray):
+    """Base limits with every swept speed-profile limit at its smallest grid value."""
+    upd = {n: float(np.min(values[:, i])) for i, n in enumerate(names) if n in sp.BOUNDS}
+    import dataclasses
+
+    return dataclasses.replace(limits, **upd) if upd else limits
+
+
+def point_params(names, v, skill, car, driver, limits):
+    """(car, driver, limits) of one grid point (traceable; used inside the batch)."""
+    values = {n: v[i] for i, n in enumerate(names)}
+    return parameters.apply(values, car, driver, limits, skill=skill)
+
+
+def batched_lap_function(
+    track: Track, config: simulate.SimConfig, n_steps: int, names, envelope_config=None
+):
+    """The batch-axis function: ``f(car, driver, limits, values, skills) -> (res, extra)``.
+
+    ``values`` (B, P) (columns in the order of ``names``) and ``skills`` (B,) carry the batch
+    axis; ``car``, ``driver``, ``limits`` are the shared base parameters. ``res`` is the
+    batched :class:`~diffveh.sim.simulate.LapResult`, ``extra`` a dict of (B,) arrays:
+    ``roll_front_share`` and ``profile_lap_time`` (reference-profile lap time) per point.
+    With ``envelope_config`` (an :class:`~diffveh.model.envelope.EnvelopeConfig`) each point drives
+    on the QSS profile of *its own* car's envelope (computed inside the batch, so a setup
+    with more grip gets a faster target) and ``limits`` is not used.
+    Pure (not jitted): jit it, or shard the batch axis.
+    """
+    names = tuple(names)
+    lap = simulate.lap_function(track, config, n_steps)
+
+    def one(v, skill, car, driver, limits):
+        c, d, lim = point_params(names, v, skill, car, driver, limits)
+        if envelope_config is not None:
+            lim = envelope.envelope(c, envelope_config)
+        res = lap(c, d, lim)
+        extra = {
+            "roll_front_share": vehicle.roll_front_share(c),
+            "profile_lap_time": sp.profile_lap_time(
+                track, simulate.reference_speed(track, lim, d.aggression)
+            ),
+        }
+        return res, extra
+
+    batched = jax.vmap(one, in_axes=(0, 0, None, None, None))
+
+    def f(car, driver, limits, values, skills):
+        return batched(jnp.asarray(values), jnp.asarray(skills), car, driver, limits)
+
+    return f
+
+
+def _say(msg, progress):
+    if progress:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def batched_laps(
+    track: Track,
+    car: vehicle.VehicleParams,
+    driver: drv.DriverParams,
+    limits: sp.SpeedProfileParams,
+    names,
+    values: np.ndarray,
+    skills: np.ndarray,
+    config: simulate.SimConfig = SWEEP_CONFIG,
+    n_steps: int | None = None,
+    progress: bool = False,
+    mesh=None,
+    envelope_config=None,
+):
+    """Run a flattened grid as one jitted batch; returns (LapResult, extra, timing dict).
+
+    ``envelope_config``: drive each point on its own car's QSS profile
+    (:func:`batched_lap_function`).
+
+    The batch axis is sharded over ``mesh`` (all devices by default, :mod:`diffveh.sim.devices`):
+    each device runs its slice of the batch; results equal the one-device ones.
+    """
+    values = np.asarray(values, dtype=float).reshape(len(skills), len(names))
+    if n_steps is None and envelope_config is not None:
+        low = driver.aggression
+        if "aggression" in names:
+            low = float(np.min(values[:, list(names).index("aggression")]))
+        base_env = envelope.cached_envelope(car, envelope_config)
+        n_steps = simulate.n_steps_for(track, config, base_env, low)
+    elif n_steps is None:
+        n_steps = simulate.n_steps_for(track, config, slowest_limits(limits, names, values))
+    mesh = devices.batch_mesh() if mesh is None else mesh
+    n_dev = mesh.devices.size
+    b = len(skills)
+    n_pad = (-b) % n_dev  # pad to whole slices per device by repeating the last point
+    values = np.concatenate([values, np.repeat(values[-1:], n_pad, axis=0)], axis=0)
+    skills = np.concatenate([np.asarray(skills), np.repeat(np.asarray(skills)[-1:], n_pad)])
+    values, skills = devices.put_batched(mesh, values, skills)  # global arrays if multi-process
+    replicated = NamedSharding(mesh, PartitionSpec())
+    split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
+    f = jax.jit(
+        batched_lap_function(track, config, n_steps, names, envelope_config),
+        in_shardings=(replicated, replicated, replicated, split, split),
+        out_shardings=split,
+    )
+    _say(
+        f"sweep: {b} laps in one batch ({float(track.length):.0f} m, up to {n_steps} steps of "
+        f"{config.dt * 1e3:g} ms, {config.method}); compiling...",
+        progress,
+    )
+    t0 = time.perf_counter()
+    compiled = f.lower(car, driver, limits, values, skills).compile()
+    t_compile = time.perf_counter() - t0
+    _say(f"compiled in {t_compile:.1f} s; running {b} laps...", progress)
+    t0 = time.perf_counter()
+    res, extra = devices.gather(
+        jax.block_until_ready(compiled(car, driver, limits, values, skills))
+    )
+    t_run = time.perf_counter() - t0
+    res, extra = jax.tree_util.tree_map(lambda y: y[:b], (res, extra))
+    _say(
+        f"ran {b} laps in {t_run:.1f} s ({t_run / b:.2f} s per lap) on {n_dev} device(s)",
+        progress,
+    )
+    timing = {"compile_s": t_compile, "run_s": t_run, "n_steps": n_steps, "devices": n_dev}
+    return res, extra, timing
+
+
+def sweep(
+    track: Track,
+    vehicle_params: vehicle.VehicleParams,
+    grid: Mapping[str, Sequence[float]],
+    skills: Sequence[float] = (1.0,),
+    limits: sp.SpeedProfileParams = _DEFAULT_LIMITS,
+    config: simulate.SimConfig = SWEEP_CONFIG,
+    *,
+    gains: dict | None = None,
+    driver: drv.DriverParams | None = None,
+    n_steps: int | None = None,
+    track_name: str = "",
+    vehicle_name: str = "",
+    progress: bool = False,
+    return_result: bool = False,
+    mesh=None,
+    envelope_config=None,
+):
+    """Laps over a (parameters x skills) grid, as one batched computation.
+
+    Args:
+        track: the processed track.
+        vehicle_params: the base car.
+        grid: ``{name: values}`` (validated against the documented bounds).
+        skills: driver skill multipliers (internal-model mass), each > 0.
+        limits: base speed-profile limits (swept limits replace theirs).
+        config: lap settings (default :data:`SWEEP_CONFIG`).
+        gains: base driver gains (defaults of :func:`diffveh.driving.driver.make_driver`).
+        driver: base driver (a profile, a file's), instead of ``gains``; ``skills`` replace
+            its mass multiplier.
+        n_steps: static lap length in steps (default: at the grid's slowest limits).
+        track_name, vehicle_name: recorded in the rows.
+        progress: messages on stderr.
+        return_result: also return the batched LapResult.
+        mesh: device mesh of the batch axis (all devices by default, see
+            :mod:`diffveh.sim.devices`).
+        envelope_config: drive every point on the QSS profile of its own car's envelope
+            (an :class:`~diffveh.model.envelope.EnvelopeConfig`) at the driver's aggression,
+            instead of the fixed ``limits``.
+
+    Returns:
+        One dict per grid point, in batch order: ``index``, the swept values, then the keys
+        of ``diffveh lap --json`` (``track``, ``length_m``, ``vehicle``, ``driver_skill``,
+        ``roll_front_share``, the :func:`~diffveh.sim.metrics.lap_summary` keys,
+        ``profile_lap_time_s``, ``dt_s``, ``method``, and the whole batch's ``compile_s`` and
+        ``run_s``). With ``return_result``: (rows, LapResult).
+    """
+    grid = check_grid(grid, vehicle_params)
+    skills = parse_skills(list(skills))
+    sp.validate(limits, where="base limits")
+    if driver is None:
+        driver = drv.make_driver(vehicle_params, **(gains or {}))
+    elif gains:
+        driver = dataclasses.replace(driver, **gains)
+    driver = drv.validate(driver, where="base driver")
+    names, values, sk = grid_points(grid, skills)
+    if envelope_config is not None:
+        fixed = [n for n in names if n in sp.BOUNDS]
+        if fixed:
+            raise ValueError(
+                f"sweep: {', '.join(fixed)} set the fixed-limit profile, which the envelope "
+                "profile does not use (sweep aggression or the car instead)"
+            )
+    res, extra, timing = batched_laps(
+        track,
+        vehicle_params,
+        driver,
+        limits,
+        names,
+        values,
+        sk,
+        config,
+        n_steps,
+        progress,
+        mesh,
+        envelope_config,
+    )
+    rows = []
+    share = np.asarray(extra["roll_front_share"])
+    t_prof = np.asarray(extra["profile_lap_time"])
+    for i in range(len(sk)):
+        row = {"index": i}
+        for j, n in enumerate(names):
+            row[n] = round(float(values[i, j]), 10)
+        row.update(
+            {
+                "track": track_name,
+                "length_m": round(float(track.length), 2),
+                "vehicle": vehicle_name,
+                "law": driver.law,
+                "driver_skill": float(sk[i]),
+                "roll_front_share": round(float(share[i]), 4),
+            }
+        )
+        if "roll_front_share" in names:
+            row["roll_front_share"] = round(float(values[i, names.index("roll_front_share")]), 10)
+        row.update(metrics.lap_summary(res, index=i))
+        row.update(
+            {
+                "profile_lap_time_s": round(float(t_prof[i]), 4),
+                "dt_s": config.dt,
+                "method": config.method,
+                "compile_s": round(timing["compile_s"], 3),
+                "run_s": round(timing["run_s"], 4),
+            }
+        )
+        rows.append(row)
+    return (rows, res) if return_result else rows

@@ -1,0 +1,217 @@
+"""Lap metrics accumulated in the time loop: an init / update / finalise trio.
+
+:class:`LapMetrics` is the running part of the lap's carry (first events, sums, peaks, the
+smooth cost accumulators of :mod:`diffveh.sim.costs`); :func:`finalise` turns it into the lap's
+:class:`Summary`. Offset statistics are weighted by the time each step spends before the
+finish line: the crossing step counts with its fraction, so the RMS and the smooth peak are
+continuous in the finish time (an integer step count jumps when the crossing moves a step).
+
+Example:
+    >>> import jax.numpy as jnp
+    >>> m = init(jnp.asarray(100.0))
+    >>> m = update(m, t=0.0, dt=0.1, s=0.0, n=0.5, dpsi=0.0, excess=-1.0, ay=1.0,
+    ...            utilisation=jnp.zeros(4), crossed=False, frac=1.0, finite=True)
+    >>> round(float(finalise(m, jnp.asarray(1.0), jnp.asarray(100.0)).rms_offset), 6)
+    0.5
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from diffveh.sim import costs
+
+__all__ = ["SPIN_HEADING_RAD", "LapMetrics", "Summary", "finalise", "init", "update"]
+
+#: Heading error beyond which the car counts as spun [rad].
+SPIN_HEADING_RAD = 0.5 * math.pi
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class LapMetrics:
+    """Running statistics of a lap (all () arrays).
+
+    Attributes:
+        lap_time: [s] the interpolated finish crossing once crossed, else the time budget.
+        off_s: [m] distance where the car first left the track (nan until then).
+        spin_s: [m] distance where it first spun (nan until then).
+        non_finite: [bool] whether a step gave a non-finite state.
+        sum_n2: [m^2] time-weighted sum of the squared offset (weights in steps).
+        count: [-] sum of the weights.
+        max_n: [m] peak |offset|.
+        max_ay: [m/s^2] peak |lateral acceleration|.
+        max_util: [-] peak tyre utilisation.
+        max_excess: [m] largest distance beyond a track edge (0 if never).
+        lse_n: [-] running log-sum-exp of |offset| / tau
+        (:func:`diffveh.sim.costs.peak_offset_term`).
+        penalty: [m^2 s] the track-limit penalty so far
+        (:func:`diffveh.sim.costs.track_limit_rate`).
+    """
+
+    lap_time: jax.Array
+    off_s: jax.Array
+    spin_s: jax.Array
+    non_finite: jax.Array
+    sum_n2: jax.Array
+    count: jax.Array
+    max_n: jax.Array
+    max_ay: jax.Array
+    max_util: jax.Array
+    max_excess: jax.Array
+    lse_n: jax.Array
+    penalty: jax.Array
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Summary:
+    """A lap's summary (each () under one lap; (B,) in a batch).
+
+    Attributes:
+        lap_time: [s] interpolated finish-line crossing; the time budget if not finished.
+        completed: [bool] crossed the finish line with a finite state.
+        off_track: [bool] the mass centre left the track at some point.
+        off_track_s: [m] first distance off track (nan if never).
+        spun: [bool] the heading error exceeded :data:`SPIN_HEADING_RAD` at some point.
+        spin_s: [m] first distance spun (nan if never).
+        non_finite: [bool] a step gave a non-finite state (the run froze at the last finite
+            one).
+        rms_offset: [m] time-weighted RMS lateral offset before the finish.
+        max_abs_offset: [m] peak |offset|.
+        max_lateral_acceleration: [m/s^2] peak |lateral acceleration|.
+        max_utilisation: [-] peak tyre utilisation.
+        max_excess_offset: [m] largest distance beyond a track edge (0 if never).
+        smooth_max_offset: [m] smooth peak offset, tau log(mean(exp(|n| / tau))) with tau =
+            :data:`diffveh.sim.costs.PEAK_TAU_M` (between the mean and the peak of |n|, within
+            tau log(N) of the peak).
+        track_limit_penalty: [m^2 s] integral over the lap of (tau_p softplus(excess /
+            tau_p))^2 with tau_p = :data:`diffveh.sim.costs.PENALTY_TAU_M`.
+        distance: [m] distance travelled (s at the end).
+    """
+
+    lap_time: jax.Array
+    completed: jax.Array
+    off_track: jax.Array
+    off_track_s: jax.Array
+    spun: jax.Array
+    spin_s: jax.Array
+    non_finite: jax.Array
+    rms_offset: jax.Array
+    max_abs_offset: jax.Array
+    max_lateral_acceleration: jax.Array
+    max_utilisation: jax.Array
+    max_excess_offset: jax.Array
+    smooth_max_offset: jax.Array
+    track_limit_penalty: jax.Array
+    distance: jax.Array
+
+
+def init(t_budget) -> LapMetrics:
+    """Metrics before the first step; ``t_budget`` [s] is the lap time of an unfinished lap."""
+    t_budget = jnp.asarray(t_budget)
+    zero = jnp.zeros_like(t_budget)
+    nan = jnp.full_like(t_budget, jnp.nan)
+    return LapMetrics(
+        lap_time=t_budget,
+        off_s=nan,
+        spin_s=nan,
+        non_finite=jnp.zeros((), bool),
+        sum_n2=zero,
+        count=zero,
+        max_n=zero,
+        max_ay=zero,
+        max_util=zero,
+        max_excess=zero,
+        lse_n=jnp.full_like(t_budget, -jnp.inf),
+        penalty=zero,
+    )
+
+
+def update(
+    m: LapMetrics, *, t, dt, s, n, dpsi, excess, ay, utilisation, crossed, frac, finite
+) -> LapMetrics:
+    """The metrics after one step taken from the state at (``t``, ``s``, ``n``, ``dpsi``).
+
+    Args:
+        m: the metrics before the step.
+        t: () [s] time at the start of the step; dt: [s] its length.
+        s, n, dpsi: () [m], [m], [rad] distance, offset and heading error at its start.
+        excess: () [m] distance beyond the nearer track edge (negative on track).
+        ay: () [m/s^2] lateral acceleration; utilisation: (4,) [-] tyre utilisation.
+        crossed: () [bool] the step crossed the finish line; frac: () [-] the fraction of
+            the step before the line (1 if not crossed).
+        finite: () [bool] the step's result is finite.
+    """
+    off_now = excess > 0
+    spin_now = jnp.abs(dpsi) > SPIN_HEADING_RAD
+    weight = jnp.where(crossed, frac, 1.0)
+    return LapMetrics(
+        lap_time=jnp.where(crossed, t + frac * dt, m.lap_time),
+        off_s=jnp.where(off_now & jnp.isnan(m.off_s), s, m.off_s),
+        spin_s=jnp.where(spin_now & jnp.isnan(m.spin_s), s, m.spin_s),
+        non_finite=m.non_finite | ~finite,
+        sum_n2=m.sum_n2 + weight * n * n,
+        count=m.count + weight,
+        max_n=jnp.maximum(m.max_n, jnp.abs(n)),
+        max_ay=jnp.maximum(m.max_ay, jnp.abs(ay)),
+        max_util=jnp.maximum(m.max_util, jnp.max(utilisation)),
+        max_excess=jnp.maximum(m.max_excess, excess),
+        lse_n=jnp.logaddexp(m.lse_n, costs.peak_offset_term(n) + jnp.log(weight + 1e-30)),
+        penalty=m.penalty + costs.track_limit_rate(excess) * dt,
+    )
+
+
+def finalise(m: LapMetrics, distance, t_budget) -> Summary:
+    """The lap's :class:`Summary` from the final metrics and distance [m]."""
+    count = jnp.maximum(m.count, 1.0)
+    return Summary(
+        lap_time=m.lap_time,
+        completed=(m.lap_time < t_budget) & ~m.non_finite,
+        off_track=~jnp.isnan(m.off_s),
+        off_track_s=m.off_s,
+        spun=~jnp.isnan(m.spin_s),
+        spin_s=m.spin_s,
+        non_finite=m.non_finite,
+        rms_offset=jnp.sqrt(m.sum_n2 / count),
+        max_abs_offset=m.max_n,
+        max_lateral_acceleration=m.max_ay,
+        max_utilisation=m.max_util,
+        max_excess_offset=m.max_excess,
+        smooth_max_offset=costs.smooth_peak(m.lse_n, count),
+        track_limit_penalty=m.penalty,
+        distance=distance,
+    )
+
+
+def _finite_or_none(x, digits=6):
+    v = float(x)
+    return None if not math.isfinite(v) else round(v, digits)
+
+
+def lap_summary(res, index=None) -> dict:
+    """The lap's summary as JSON-ready values (``index`` picks one lap of a batch)."""
+
+    def get(name):
+        v = np.asarray(getattr(res.summary, name))
+        return v if index is None else v[index]
+
+    return {
+        "lap_time_s": _finite_or_none(get("lap_time"), 4),
+        "completed": bool(get("completed")),
+        "off_track": bool(get("off_track")),
+        "off_track_at_m": _finite_or_none(get("off_track_s"), 2),
+        "spun": bool(get("spun")),
+        "non_finite": bool(get("non_finite")),
+        "rms_offset_m": _finite_or_none(get("rms_offset"), 5),
+        "max_abs_offset_m": _finite_or_none(get("max_abs_offset"), 5),
+        "max_lateral_acceleration_mps2": _finite_or_none(get("max_lateral_acceleration"), 4),
+        "max_tyre_utilisation": _finite_or_none(get("max_utilisation"), 5),
+        "max_excess_offset_m": _finite_or_none(get("max_excess_offset"), 4),
+        "distance_m": _finite_or_none(get("distance"), 2),
+    }
