@@ -1,48 +1,29 @@
-"""Track geometry: closing, smoothing, arc-length resampling, heading, curvature, widths,
-periodic interpolation, and world <-> track (s, n) coordinates.
+"""A processed closed track as a function of arc length: periodic interpolation of its
+centreline, heading, curvature and widths, and world <-> track (s, n) coordinates.
 
-The pipeline (thesis sec. 4.2, SPEC sec. 5), all in ``jax.numpy``:
+A :class:`Track` is made from measured points by :func:`diffveh.driving.centreline.process`
+(the smoothing pipeline; docs/physics.md section 6, docs/smoothing.md). Interpolation at any
+s (:func:`interpolate`) is a periodic Catmull-Rom cubic: C1 in s, differentiable with respect
+to s and to the track arrays. Heading is interpolated as its periodic part plus the total
+turning ``turning * s / length``.
 
-1. **Close the loop** (:func:`close_loop`): drop trailing points that repeat or run past the
-   start (the Windsor course's last point lies on its first segment).
-2. **Resample** the closed polygon uniformly in its chord length sigma (spacing ~``ds_m``).
-3. **Smooth** x(sigma), y(sigma) with a spectral low-pass filter
-   ``H(lambda) = exp(-(lambda_c / lambda)^4)`` of cut-off wavelength ``lambda_c``
-   (``TrackConfig.smoothing_wavelength_m``). Why this filter: measured centrelines have noisy
-   curvature (GPS noise, and the kinks of a 5 m polygon become curvature spikes every 5 m), and
-   curvature is a second derivative, so the noise must be removed *before* differentiating.
-   Unlike a moving average or a Gaussian, whose gain is below 1 at every wavelength and which
-   therefore shrinks every corner (a Gaussian of width sigma_g lowers the curvature of a radius-R
-   arc by ~sigma_g^2 / (2 R^2)), this filter's gain is 1 - (lambda_c/lambda)^4: at lambda_c =
-   15 m it passes a 60 m wavelength at 99.6 % and removes the 5 m polygon kinks entirely
-   (gain e^-81). A circle is returned with curvature 1/R to < 0.01 %. The justification plot
-   of raw vs processed curvature is ``diffveh track-plot NAME --out FILE.png``
-   (``docs/smoothing.md`` discusses it).
-4. **Differentiate spectrally**: x', y', x'', y'' from the filtered spectrum; heading
-   ``atan2(y', x')`` (unwrapped) and signed curvature ``(x' y'' - y' x'') / |r'|^3``
-   (positive = turning left).
-5. **Re-parametrise by arc length**: the smoothed curve's arc length s(sigma) is integrated
-   spectrally; every quantity is interpolated (periodic cubic) onto a uniform grid in s.
-6. **Widths** follow the arc length; when the file gave widths, they are corrected for the
-   small normal shift between the raw and the smoothed centreline, so the track *edges* stay
-   where the file put them.
-
-Interpolation at any s (:func:`interpolate`) is a periodic Catmull-Rom cubic: C1 in s,
-differentiable with respect to s and to the track arrays. Heading is interpolated as its
-periodic part plus the total turning ``turning * s / length``.
+Example:
+    >>> import numpy as np
+    >>> from diffveh.driving import centreline
+    >>> ring = centreline.process(centreline.circle_points(50.0, 200), np.full(200, 4.0),
+    ...                           np.full(200, 4.0), correct_widths=False)
+    >>> x, y = to_world(ring, 0.0, 1.0)  # 1 m left of the line (towards the centre)
+    >>> s, n = to_track(ring, x, y)
+    >>> round(float(n), 6)
+    1.0
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
-import math
 
 import jax
 import jax.numpy as jnp
-import numpy as np
-
-from diffveh.numerics.safe import safe_atan2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,41 +106,6 @@ class TrackPoint:
 
 
 # --------------------------------------------------------------------------------------------
-# Closing the loop (concrete arrays: it decides how many points to keep)
-
-
-def close_loop(xy) -> int:
-    """Number of leading points to keep so the open list closes cleanly back to its start.
-
-    Trailing points are dropped while they repeat the first point or lie on the first segment
-    (within half the median spacing of it, projected inside it): such points run past the
-    start line and would make the closing segment double back.
-
-    Args:
-        xy: (N, 2) [m] concrete points.
-
-    Returns:
-        The count of points to keep (at most N).
-    """
-    xy = np.asarray(xy, dtype=float)
-    spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
-    p0, p1 = xy[0], xy[1]
-    seg = p1 - p0
-    seg_len2 = float(seg @ seg)
-    n = len(xy)
-    while n > 3:
-        p = xy[n - 1]
-        d0 = float(np.linalg.norm(p - p0))
-        t = float((p - p0) @ seg) / seg_len2
-        perp = float(np.linalg.norm(p - (p0 + t * seg)))
-        if d0 < 1e-6 * spacing or (0.0 < t <= 1.0 and perp < 0.5 * spacing):
-            n -= 1
-        else:
-            break
-    return n
-
-
-# --------------------------------------------------------------------------------------------
 # Periodic interpolation
 
 
@@ -204,9 +150,15 @@ def interpolate(track: Track, s) -> TrackPoint:
         :class:`TrackPoint` with arrays shaped like ``s``.
 
     Example:
-        >>> tp = interpolate(track, jnp.array([0.0, 10.0]))
-        >>> tp.curvature.shape
-        (2,)
+        >>> import numpy as np
+        >>> from diffveh.driving import centreline
+        >>> ring = centreline.process(centreline.circle_points(50.0, 200), np.full(200, 4.0),
+        ...                           np.full(200, 4.0), correct_widths=False)
+        >>> tp = interpolate(ring, jnp.array([0.0, 10.0, ring.length + 10.0]))
+        >>> [round(float(k) * 50.0, 3) for k in tp.curvature]  # 1/R everywhere
+        [1.0, 1.0, 1.0]
+        >>> bool(tp.x[1] == tp.x[2])  # periodic in s
+        True
     """
     s = jnp.asarray(s)
     L = track.length
@@ -276,176 +228,3 @@ def to_track(track: Track, x, y, config: TrackConfig = TrackConfig()):
     n = -(xf - tp.x) * jnp.sin(tp.heading) + (yf - tp.y) * jnp.cos(tp.heading)
     s = jnp.mod(s, track.length)
     return s.reshape(shape), n.reshape(shape)
-
-
-# --------------------------------------------------------------------------------------------
-# Processing
-
-
-def _spectral_filter(values, period, wavelength):
-    """Low-pass filter H = exp(-(wavelength * k / period)^4) and the first two derivatives."""
-    m = values.shape[0]
-    spec = jnp.fft.rfft(values)
-    k = jnp.arange(spec.shape[0])
-    if wavelength > 0:
-        gain = jnp.exp(-((wavelength * k / period) ** 4))
-    else:
-        gain = jnp.ones(spec.shape[0])
-    omega = 2.0 * jnp.pi * k / period
-    # The Nyquist term of an even-length series has no consistent odd derivative: drop it.
-    odd = jnp.where((m % 2 == 0) & (k == m // 2), 0.0, 1.0)
-    filt = spec * gain
-    f0 = jnp.fft.irfft(filt, n=m)
-    f1 = jnp.fft.irfft(filt * (1j * omega) * odd, n=m)
-    f2 = jnp.fft.irfft(filt * (-(omega**2)), n=m)
-    return f0, f1, f2
-
-
-def _periodic_integral(values, period):
-    """Spectral antiderivative of a periodic series: (mean, zero-start periodic part)."""
-    m = values.shape[0]
-    spec = jnp.fft.rfft(values)
-    k = jnp.arange(spec.shape[0])
-    omega = 2.0 * jnp.pi * k / period
-    safe_omega = jnp.where(k == 0, 1.0, omega)
-    odd = jnp.where((k == 0) | ((m % 2 == 0) & (k == m // 2)), 0.0, 1.0)
-    part = jnp.fft.irfft(spec / (1j * safe_omega) * odd, n=m)
-    return spec[0].real / m, part - part[0]
-
-
-def process(xy, w_right, w_left, config: TrackConfig = TrackConfig(), *, correct_widths=True):
-    """Turn closed centreline points into a uniformly sampled, smoothed :class:`Track`.
-
-    Args:
-        xy: (N, 2) [m] closed centreline, open list (already through :func:`close_loop`).
-        w_right: (N,) [m] widths to the right edge.
-        w_left: (N,) [m] widths to the left edge.
-        config: static settings (spacing, smoothing wavelength).
-        correct_widths: keep the file's edges fixed when smoothing moves the centreline (set
-            False when the widths are a default rather than measured).
-
-    Returns:
-        The processed :class:`Track`.
-
-    Example:
-        >>> raw = track_io.read_track_csv(track_io.resolve_track("Monza"))
-        >>> trk = process(raw.xy, raw.w_right, raw.w_left)
-    """
-    xy = jnp.asarray(xy)
-    m = max(round(polygon_length(xy) / config.ds_m), 8)
-    return _process(
-        xy,
-        jnp.asarray(w_right, dtype=xy.dtype),
-        jnp.asarray(w_left, dtype=xy.dtype),
-        m=m,
-        oversample=config.oversample,
-        wavelength=float(config.smoothing_wavelength_m),
-        correct_widths=bool(correct_widths),
-    )
-
-
-@functools.partial(jax.jit, static_argnames=("m", "oversample", "wavelength", "correct_widths"))
-def _process(xy, w_right, w_left, *, m, oversample, wavelength, correct_widths):
-    """Jitted core of :func:`process` for ``m`` output samples (compiled once per shape)."""
-    origin = jnp.mean(xy, axis=0)  # conditioning: process coordinates about the centroid
-    pts = xy - origin
-    closed = jnp.concatenate([pts, pts[:1]], axis=0)
-    seg = jnp.linalg.norm(jnp.diff(closed, axis=0), axis=1)
-    s_raw = jnp.concatenate([jnp.zeros(1, dtype=xy.dtype), jnp.cumsum(seg)])
-    period = s_raw[-1]
-
-    # 2. uniform resampling in the raw chord length sigma (linear along the polygon),
-    # oversampled so that the polygon's corners do not alias into the pass band
-    mf = m * oversample
-    sigma = jnp.arange(mf) * (period / mf)
-    xr = jnp.interp(sigma, s_raw, closed[:, 0])
-    yr = jnp.interp(sigma, s_raw, closed[:, 1])
-    wr_r = jnp.interp(sigma, s_raw, jnp.concatenate([w_right, w_right[:1]]))
-    wl_r = jnp.interp(sigma, s_raw, jnp.concatenate([w_left, w_left[:1]]))
-
-    # 3.-4. spectral smoothing and derivatives with respect to sigma
-    x0, x1, x2 = _spectral_filter(xr, period, wavelength)
-    y0, y1, y2 = _spectral_filter(yr, period, wavelength)
-    speed = jnp.sqrt(x1 * x1 + y1 * y1)  # |dr/dsigma| ~ 1, never 0 on a valid track
-    kappa = (x1 * y2 - y1 * x2) / speed**3
-    heading = jnp.unwrap(safe_atan2(y1, x1))
-    # normal shift of the raw points from the smoothed curve, to keep the edges in place
-    shift = (-(xr - x0) * y1 + (yr - y0) * x1) / speed
-    if not correct_widths:
-        shift = jnp.zeros_like(shift)
-    wl_r = wl_r + shift
-    wr_r = wr_r - shift
-
-    # 5. arc length s(sigma) of the smoothed curve; resample everything uniformly in s
-    mean_speed, s_part = _periodic_integral(speed, period)
-    length = mean_speed * period
-    s_of_sigma = mean_speed * sigma + s_part
-    s_out = jnp.arange(m) * (length / m)
-    sigma_out = jnp.interp(
-        s_out, jnp.concatenate([s_of_sigma, length[None]]), jnp.concatenate([sigma, period[None]])
-    )
-    turning = heading[-1] - heading[0] + (heading[1] - heading[0])  # ~ +-2 pi
-    turning = 2.0 * jnp.pi * jnp.round(turning / (2.0 * jnp.pi))
-    trend = turning / period
-    head_periodic = heading - trend * sigma
-
-    def at(values):
-        return periodic_interp(values, period, sigma_out)
-
-    return Track(
-        s=s_out,
-        x=at(x0) + origin[0],
-        y=at(y0) + origin[1],
-        heading=at(head_periodic) + trend * sigma_out,
-        curvature=at(kappa),
-        w_left=at(wl_r),
-        w_right=at(wr_r),
-        length=length,
-        turning=turning,
-    )
-
-
-def polygon_length(xy) -> float:
-    """Closed length [m] of a point list (sum of segments including last -> first)."""
-    xy = np.asarray(xy, dtype=float)
-    return float(np.sum(np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)))
-
-
-def raw_curvature(xy):
-    """Curvature [1/m] of the raw points by the three-point (circumscribed circle) formula.
-
-    Used only to show what the smoothing removes; not for simulation.
-    """
-    p = np.asarray(xy, dtype=float)
-    a = np.roll(p, 1, axis=0)
-    c = np.roll(p, -1, axis=0)
-    ab = p - a
-    bc = c - p
-    ac = c - a
-    cross = ab[:, 0] * bc[:, 1] - ab[:, 1] * bc[:, 0]
-    den = np.linalg.norm(ab, axis=1) * np.linalg.norm(bc, axis=1) * np.linalg.norm(ac, axis=1)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-    return s, 2.0 * cross / den
-
-
-def circle_points(radius_m: float, n: int, *, clockwise: bool = False):
-    """(n, 2) points on a circle (a test and example helper)."""
-    t = np.arange(n) * (2.0 * math.pi / n)
-    if clockwise:
-        t = -t
-    return np.stack([radius_m * np.cos(t), radius_m * np.sin(t)], axis=1)
-
-
-def stadium_points(straight_m: float, radius_m: float, spacing_m: float = 2.0):
-    """(N, 2) points of a stadium: two straights joined by half circles, counter-clockwise.
-
-    The first straight runs along y = -radius from x = 0; a test and example helper.
-    """
-    pts = [(x, -radius_m) for x in np.arange(0.0, straight_m, spacing_m)]
-    step = spacing_m / radius_m
-    for a in np.arange(-math.pi / 2, math.pi / 2, step):
-        pts.append((straight_m + radius_m * math.cos(a), radius_m * math.sin(a)))
-    pts += [(x, radius_m) for x in np.arange(straight_m, 0.0, -spacing_m)]
-    for a in np.arange(math.pi / 2, 3 * math.pi / 2, step):
-        pts.append((radius_m * math.cos(a), radius_m * math.sin(a)))
-    return np.array(pts)

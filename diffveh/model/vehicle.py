@@ -1,76 +1,40 @@
-"""The 10-DOF vehicle model (SPEC section 3; thesis chapter 2) as pure JAX functions.
+"""The 10-DOF vehicle model (thesis chapter 2) as pure JAX functions: its parameters, state,
+inputs and outputs, and the right-hand side :func:`evaluate` / :func:`derivatives`.
 
 Six body degrees of freedom (x, y, z; roll phi, pitch theta, yaw psi) and four wheel spins.
 ISO 8855 axes (x forward, y left, z up), positive steer turns left, wheel order FL, FR, RL, RR.
+The equations, each with its thesis number, are derived in docs/physics.md section 3:
 
-Equations (:func:`derivatives`):
+* translation (2.8-2.10) in the yaw-aligned horizontal frame, which turns at ``psi_dot``;
+* rotation (2.11-2.13, diagonal inertia) with the roll-centre model's moments (2.17-2.19 in
+  ISO signs): lateral tyre forces act at the roll centres, longitudinal ones at the ground;
+* Euler kinematics roll-pitch-yaw (2.54/2.55);
+* suspension, normal loads and the jacking fixed point (2.22-2.27;
+  :mod:`diffveh.model.suspension`, docs/physics.md section 4);
+* tyres (2.52/2.53): contact-point velocities rotated into each wheel's frame by its
+  road-wheel angle (:mod:`diffveh.model.steering`), relaxed slips (:mod:`diffveh.model.wheel`,
+  docs/physics.md section 3b), combined-slip forces (:mod:`diffveh.model.tire`) rotated back;
+  right-hand tyres are the mirror images of the left-hand ones;
+* wheel spin (2.29) and the resistances (:mod:`diffveh.model.resistance`).
 
-* **Translation** (thesis 2.8-2.10), written in the *yaw-aligned horizontal frame* (x along the
-  heading in the road plane, z vertical), so that the road-plane tyre forces and gravity are
-  consistent and no spurious ``g sin(phi)`` appears. The frame turns at ``psi_dot``, which is
-  the body yaw rate ``r`` at zero roll and pitch (``psi_dot = (q sin phi + r cos phi) /
-  cos theta``, 2.55)::
-
-      m (du/dt - psi_dot v) = sum X - F_drag - F_roll
-      m (dv/dt + psi_dot u) = sum Y
-      m dw/dt               = sum Fz - m g
-
-* **Rotation** (thesis 2.11-2.13, diagonal inertia, body rates p, q, r) with the moments of
-  the roll-centre model (2.17-2.19 re-derived in ISO signs)::
-
-      L = sum_i y_i (Fz_i - F_jack_i) + sum_i (h_cg - h_rc,i) Y_i
-      M = -sum_i x_i Fz_i - h_cg sum_i X_i
-      N = sum_i (x_i Y_i - y_i X_i)
-
-  Lateral tyre forces act on the body at the roll centres (moment arm h_cg - h_rc); the
-  vertical load at a corner is the spring/damper/bar force (acting at y_i) plus the jacking
-  force (acting through the roll centre, hence no roll moment). Longitudinal tyre forces act
-  at the ground (pitch arm h_cg).
-* **Euler kinematics** roll-pitch-yaw (2.54/2.55) for d(phi, theta, psi)/dt; world position
-  ``dx = u cos psi - v sin psi``, ``dy = u sin psi + v cos psi``; ``dz = w``.
-* **Suspension and normal loads**: :mod:`diffveh.model.suspension` (2.22-2.27 and the jacking fixed
-  point, 10 rolled passes by default).
-* **Tyres** (:mod:`diffveh.model.tire`, combined slip; :mod:`diffveh.model.wheel` for the per-axle
-tyre
-  and the slip relaxation): contact-point velocity ``(u - psi_dot y_i - h_cg theta_dot,
-  v + psi_dot x_i + (h_cg - h_rc,i) phi_dot)`` (the wheels are linked to the body at the roll
-  centres laterally and at the ground longitudinally, so the body rolls about the roll axis
-  and pitches about the ground-level pitch centre) rotated into each wheel's frame by its
-  road-wheel angle (2.52; :mod:`diffveh.model.steering`: steer command, roll steer and compliance
-  steer, the latter iterated with the jacking fixed point), forces rotated back to the body
-  (2.53). Right-hand tyres are the mirror images of the left-hand ones.
-* **Wheel spin** (2.29): ``I_w domega/dt = tau_drive - tau_brake smooth_sign(omega) - Fx R``.
-* **Resistances**: ``F_drag = 0.5 rho CdA u |u|`` (smooth abs), ``F_roll = c_rr sum(Fz)
-  smooth_sign(u)``; both may be zero.
-
-Named simplifications (each small for a passenger car in normal driving):
-
-* **Overturning moment of the displaced mass centre neglected** (as thesis 2.17 does): when the
-  body rolls by phi the mass centre moves sideways by (h_cg - h_r) phi, adding
-  ``m g (h_cg - h_r) phi`` to the roll moment. Including it would raise the roll gradient by
-  the factor ``1 / (1 - m g (h_cg - h_r) / K_phi)``; the ratio ``m g (h_cg - h_r) / K_phi``
-  is 0.05 for the default car (5 %; see :func:`overturning_ratio`).
-* No anti-dive / anti-squat geometry: all longitudinal load transfer is elastic (through the
-  springs, via pitch).
-* No unsprung masses; the whole mass is sprung, the wheels only spin (I_w).
-* Moments are formed in the yaw-aligned frame and applied about the body axes (error of order
-  phi, theta); no tyre aligning moment; parallel steer (no Ackermann), no camber; drag and
-  rolling resistance act at the mass centre (no pitch moment).
-* The deflection rate uses Euler-angle rates instead of body rates (see
-  :mod:`diffveh.model.suspension`).
-* Standstill: the tyre formula's horizontal shifts (ply steer / conicity, S_h) are faded out
-  below about ``VehicleConfig.shift_fade_mps`` of contact-point speed, so that a tyre at rest
-  carries no force at zero slip and a parked car is in exact equilibrium. Above a few m/s
-  the shifts act in full (at 10 m/s, 99.75 %). Vertical shifts (S_v; zero for set S1 at zero
-  camber) are not faded.
+The named simplifications (the neglected overturning moment,
+:func:`diffveh.model.balance.overturning_ratio`; no anti-dive / anti-squat, no unsprung
+masses, no aligning moment, parallel steer, no camber; the standstill fade of the tyres'
+horizontal shifts below ``VehicleConfig.shift_fade_mps``) are listed and sized in
+docs/physics.md section 3. Why this module is longer than 400 lines: the state, controls and
+outputs containers and :func:`evaluate`, which builds and fills them in one pass of the
+equations above (~190 lines), belong together; the setup levers, starting states and pedal
+mapping live in :mod:`diffveh.model.balance`, :mod:`diffveh.model.equilibrium` and
+:mod:`diffveh.model.pedals`.
 
 Example:
     >>> import jax
     >>> from diffveh.io.presets import default_car
-    >>> from diffveh.model.vehicle import Controls, derivatives, static_state
+    >>> from diffveh.model.equilibrium import static_state
     >>> p = default_car()
-    >>> s = static_state(p, 20.0)
-    >>> ds = jax.jit(derivatives)(s, Controls.straight(), p)
+    >>> ds = jax.jit(derivatives)(static_state(p, 0.0), Controls.straight(), p)
+    >>> bool(abs(ds.w) < 1e-9 and abs(ds.u) < 1e-9)  # a parked car is in equilibrium
+    True
 """
 
 from __future__ import annotations
@@ -81,8 +45,7 @@ import math
 import jax
 import jax.numpy as jnp
 
-from diffveh.model import bicycle, powertrain, resistance, steering, suspension, tire, wheel
-from diffveh.model import brakes as brakes_mod
+from diffveh.model import resistance, steering, suspension, tire, wheel
 from diffveh.model.brakes import BrakeParams
 from diffveh.model.powertrain import PowertrainParams
 from diffveh.model.resistance import ResistanceParams
@@ -90,6 +53,7 @@ from diffveh.model.steering import SteeringParams
 from diffveh.model.suspension import GRAVITY_MPS2, SuspensionParams
 from diffveh.model.wheel import WheelParams
 from diffveh.numerics import fastmath
+from diffveh.numerics.fields import Spec, param, spec_of
 from diffveh.numerics.safe import smooth_abs, smooth_sign
 
 __all__ = [
@@ -102,29 +66,14 @@ __all__ = [
     "VehicleOutputs",
     "VehicleParams",
     "VehicleState",
-    "achievable_roll_share_range",
-    "controls_from_pedals",
     "derivatives",
     "evaluate",
     "field_names",
-    "full_pedal_forces",
+    "field_spec",
     "get_field",
     "load_guess",
     "outputs",
-    "overturning_ratio",
-    "pedal_torques",
     "replace_fields",
-    "roll_front_share",
-    "roll_gradient",
-    "roll_stiffness",
-    "select_gear",
-    "static_state",
-    "steady_cornering_state",
-    "steady_load_guess",
-    "weight_front_share",
-    "wheelbase",
-    "with_roll_front_share",
-    "with_weight_front_share",
 ]
 
 
@@ -158,13 +107,13 @@ class VehicleParams:
         resistance: :class:`~diffveh.model.resistance.ResistanceParams` (drag, rolling).
     """
 
-    mass: float
-    i_xx: float
-    i_yy: float
-    i_zz: float
-    a: float
-    b: float
-    h_cg: float
+    mass: float = param("kg", 0.0, 100000.0, "total vehicle mass", lo_open=True)
+    i_xx: float = param("kg m^2", 0.0, 1000000.0, "roll moment of inertia", lo_open=True)
+    i_yy: float = param("kg m^2", 0.0, 1000000.0, "pitch moment of inertia", lo_open=True)
+    i_zz: float = param("kg m^2", 0.0, 1000000.0, "yaw moment of inertia", lo_open=True)
+    a: float = param("m", 0.0, 10.0, "mass centre to front axle", lo_open=True)
+    b: float = param("m", 0.0, 10.0, "mass centre to rear axle", lo_open=True)
+    h_cg: float = param("m", 0.0, 5.0, "mass-centre height", lo_open=True)
     suspension: SuspensionParams
     steering: SteeringParams
     wheels: WheelParams
@@ -194,6 +143,23 @@ FIELD_OWNER = {
 def field_names() -> tuple[str, ...]:
     """Every flat field name of :class:`VehicleParams` (body first, then the subsystems)."""
     return tuple(FIELD_OWNER)
+
+
+def field_spec(name: str) -> Spec:
+    """The unit and documented range of the flat field ``name`` (:mod:`diffveh.numerics.fields`).
+
+    Example:
+        >>> s = field_spec("mass")
+        >>> s.unit, s.lo, s.lo_open
+        ('kg', 0.0, True)
+    """
+    if name not in FIELD_OWNER:
+        raise KeyError(f"unknown vehicle parameter {name!r}")
+    owner = FIELD_OWNER[name]
+    spec = spec_of(_SUBSYSTEM_TYPES[owner] if owner else VehicleParams, name)
+    if spec is None:
+        raise KeyError(f"vehicle parameter {name!r} has no documented range")
+    return spec
 
 
 def get_field(params: VehicleParams, name: str):
@@ -310,7 +276,7 @@ class VehicleConfig:
 
     Attributes:
         n_jacking_iter: number of normal-load / jacking (and compliance-steer) fixed-point
-            passes (SPEC: 10).
+            passes (10: docs/physics.md section 4).
         fz_eps_n: [N] smoothing width of the wheel-lift clamp ``smooth_relu(Fz)``.
         omega_eps_rad_s: [rad/s] width of the smooth sign that turns brake torque against the
             wheel's rotation. Below it the brake acts as a viscous damper of
@@ -321,7 +287,7 @@ class VehicleConfig:
         slip_v_eps_mps: [m/s] width of the smooth |v_x| in the slip relaxation (no division
             by it, so it may be small).
         shift_fade_mps: [m/s] contact speed below which the tyre's horizontal shifts are
-            faded out (standstill equilibrium; module docstring).
+            faded out (standstill equilibrium; docs/physics.md section 3).
     """
 
     n_jacking_iter: int = 10
@@ -460,6 +426,7 @@ def evaluate(
     Example:
         >>> from diffveh.io.presets import default_car
         >>> p = default_car()
+        >>> from diffveh.model.equilibrium import static_state
         >>> ds, out = evaluate(static_state(p, 0.0), Controls.straight(), p)
         >>> round(float(out.fz.sum() / (p.mass * GRAVITY_MPS2)), 9)
         1.0
@@ -469,7 +436,7 @@ def evaluate(
     geom = suspension.corner_geometry(params.suspension, m, params.a, params.b)
     tp = wheel.axle_tire(wh)
 
-    # Shared trigonometry of the attitude, once per evaluation (SPEC section 10).
+    # Shared trigonometry of the attitude, once per evaluation (docs/performance.md, "One lap").
     # (vectorisable sin / cos: XLA's CPU backend does not vectorise jnp.sin,
     # diffveh.numerics.fastmath)
     s_phi, c_phi = fastmath.sin(state.phi), fastmath.cos(state.phi)
@@ -628,6 +595,7 @@ def derivatives(
     Example:
         >>> from diffveh.io.presets import default_car
         >>> p = default_car()
+        >>> from diffveh.model.equilibrium import static_state
         >>> ds = derivatives(static_state(p, 15.0), Controls.straight(0.02), p)
         >>> bool(ds.r > 0)  # positive steer: yaw rate builds up to the left
         True
@@ -646,323 +614,9 @@ def outputs(
     Example:
         >>> from diffveh.io.presets import default_car
         >>> p = default_car()
+        >>> from diffveh.model.equilibrium import static_state
         >>> fz = outputs(static_state(p, 0.0), Controls.straight(), p).fz
+        >>> round(float(fz.sum() / (p.mass * GRAVITY_MPS2)), 9)
+        1.0
     """
     return evaluate(state, controls, params, config)[1]
-
-
-def steady_cornering_state(params: VehicleParams, speed_mps, curvature) -> VehicleState:
-    """:func:`static_state` turned into the linear model's steady turn of ``curvature``.
-
-    Yaw rate ``u kappa``; roll ``dphi/da_y a_y`` (:func:`roll_gradient`); tyre slips at
-    which each axle carries its steady share of ``m a_y`` (front ``b / L``, rear ``a / L``)
-    with the tyres' own cornering stiffness
-    (:func:`diffveh.model.bicycle.tyre_cornering_stiffness`);
-    lateral velocity from the rear axle's kinematics including its roll and compliance steer.
-    Small-angle, linear: a start close to, not exactly at, the 10-DOF car's steady state,
-    so that a lap on a curve does not begin with a step of the tyres' relaxed slips.
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> s = steady_cornering_state(default_car(), 20.0, 0.01)  # R = 100 m, 4 m/s^2
-    """
-    car = static_state(params, speed_mps)
-    u = car.u
-    r = u * curvature
-    ay = u * r
-    y_front, y_rear = _steady_axle_forces(params, ay)
-    c_front, c_rear = bicycle.tyre_cornering_stiffness(params)
-    phi = roll_gradient(params) * ay
-    st = params.steering
-    delta_rear = st.roll_steer_rear * phi + st.compliance_steer_rear * y_rear
-    slip_front = -y_front / c_front  # ISO: the lateral force is -C tan(alpha)
-    slip_rear = -y_rear / c_rear
-    v = u * (slip_rear + delta_rear) + params.b * r
-    return dataclasses.replace(
-        car,
-        r=r,
-        v=v,
-        phi=phi,
-        slip_lat=suspension.per_wheel(slip_front, slip_rear),
-    )
-
-
-def _steady_axle_forces(params: VehicleParams, ay):
-    """() [N] front and rear axle side forces of a steady turn at ``ay`` [m/s^2]: each axle's
-    static share of ``m a_y`` (front ``b / L``, rear ``a / L``)."""
-    length = wheelbase(params)
-    return params.mass * ay * params.b / length, params.mass * ay * params.a / length
-
-
-def steady_load_guess(params: VehicleParams, speed_mps, curvature) -> LoadGuess:
-    """The :class:`LoadGuess` of the linear steady turn of :func:`steady_cornering_state`:
-    axle side forces ``m a_y b / L`` and ``m a_y a / L``, split equally between the wheels,
-    and the jacking forces they give. A first warm start without a tyre evaluation (a time
-    loop then refines it step by step).
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> g = steady_load_guess(default_car(), 20.0, 0.01)
-    """
-    y_front, y_rear = _steady_axle_forces(params, speed_mps * speed_mps * curvature)
-    geom = suspension.corner_geometry(params.suspension, params.mass, params.a, params.b)
-    f_jack = suspension.jacking_forces(geom, suspension.per_wheel(0.5 * y_front, 0.5 * y_rear))
-    return LoadGuess(f_jack=f_jack, fy_axles=jnp.stack([y_front, y_rear]))
-
-
-def static_state(params: VehicleParams, speed_mps=0.0) -> VehicleState:
-    """State at the static ride height, heading along +x at ``speed_mps``, wheels rolling.
-
-    At zero speed this is the exact static equilibrium (every derivative ~0).
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> s = static_state(default_car(), 20.0)
-    """
-    zero = jnp.zeros_like(jnp.asarray(params.mass))
-    speed = zero + speed_mps
-    zeros4 = jnp.zeros(4, dtype=zero.dtype)
-    return VehicleState(
-        x=zero,
-        y=zero,
-        psi=zero,
-        z=zero,
-        phi=zero,
-        theta=zero,
-        u=speed,
-        v=zero,
-        w=zero,
-        p=zero,
-        q=zero,
-        r=zero,
-        omega=jnp.ones(4, dtype=zero.dtype) * speed / params.wheels.wheel_radius,
-        slip_lat=zeros4,
-        slip_long=zeros4,
-    )
-
-
-#: [-] pedal travel (fraction of full travel) over which the smooth split of
-#: :func:`pedal_torques` (``smooth=True``) builds up the throttle or the brake: the actuators'
-#: free travel, ~5 mm of a 120 mm pedal (see :func:`pedal_torques`).
-PEDAL_BLEND = 0.04
-
-
-def pedal_torques(
-    params: VehicleParams, pedal, omega_wheels, speed_mps, smooth: bool = False, gear=None
-):
-    """Map one pedal signal t in [-1, 1] (SPEC section 6) to drive and brake torques per wheel.
-
-    ``t > 0`` is throttle (:func:`diffveh.model.powertrain.drive_torques`), ``t < 0`` brake
-    (:func:`diffveh.model.brakes.brake_torques`); ``gear`` (0-based index) selects a gear
-    explicitly.
-
-    ``smooth=False``: throttle ``clip(t, 0, 1)``, brake ``clip(-t, 0, 1)`` (a kink at t = 0).
-    ``smooth=True`` (and the smooth gear choice): throttle ``r(t)``, brake ``r(-t)`` with
-    ``r(x) = x smoothstep(x / w)`` (:func:`diffveh.model.powertrain.pedal_ramp`), C1, exact for
-    ``|t| >= w``, and never throttle and brake at once. The width ``w =`` :data:`PEDAL_BLEND`
-    ``= 0.04`` of the pedal travel is sized by the actuators, not by numerics: a brake pedal
-    has a few mm of free travel before the master cylinder pushes the pads onto the discs
-    (typically 3-6 mm of 100-150 mm), and the first few per cent of throttle travel open the
-    throttle progressively (cable slack, the drive-by-wire pedal's dead zone), so between
-    lifting off the throttle and the brake biting there are ~5 mm (~4 %) of travel where the
-    torque builds up gradually. With the driver's law ``t = tanh(0.2 e_u^3)`` the band is
-    ``|e_u| < (0.04 / 0.2)^(1/3) = 0.58 m/s`` of speed error.
-
-    Returns:
-        ``(drive_torque, brake_torque)``, each (4,) [N m].
-
-    Example:
-        >>> import jax.numpy as jnp
-        >>> from diffveh.io.presets import default_car
-        >>> drive, brake = pedal_torques(default_car(), -0.5, jnp.full(4, 50.0), 17.2)
-    """
-    if smooth:
-        throttle = powertrain.pedal_ramp(pedal, PEDAL_BLEND)
-        brake = powertrain.pedal_ramp(-pedal, PEDAL_BLEND)
-    else:
-        throttle = jnp.clip(pedal, 0.0, 1.0)
-        brake = jnp.clip(-pedal, 0.0, 1.0)
-    drive = powertrain.drive_torques(
-        params.powertrain,
-        params.wheels.wheel_radius,
-        throttle,
-        omega_wheels,
-        speed_mps,
-        smooth=smooth,
-        gear=gear,
-    )
-    return drive, brakes_mod.brake_torques(params.brakes, brake)
-
-
-def controls_from_pedals(
-    params: VehicleParams, state: VehicleState, steer, pedal, smooth: bool = False
-) -> Controls:
-    """Controls from a steer angle and one pedal signal t in [-1, 1] (throttle > 0 > brake).
-
-    Uses :func:`pedal_torques` with the gear chosen by the speed ``u``.
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> p = default_car()
-        >>> c = controls_from_pedals(p, static_state(p, 20.0), 0.0, 0.3)
-    """
-    drive, brake = pedal_torques(params, pedal, state.omega, state.u, smooth=smooth)
-    return Controls(steer=jnp.asarray(steer, dtype=float), drive_torque=drive, brake_torque=brake)
-
-
-def full_pedal_forces(params: VehicleParams, state: VehicleState, smooth: bool = False):
-    """``(drive, brake)`` [N]: the wheel force of full throttle in the gear chosen by speed
-    (at the current wheel speeds, :func:`pedal_torques`' gear choice) and of full brake, both
-    as torque over the wheel radius (what a driver's pedal can ask for).
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> p = default_car()
-        >>> drive, brake = full_pedal_forces(p, static_state(p, 20.0))
-    """
-    pt, radius = params.powertrain, params.wheels.wheel_radius
-    per_gear = powertrain.wheel_torque_per_gear(pt, state.omega)
-    if smooth:
-        torque = jnp.sum(powertrain.smooth_gear_weights(pt, radius, state.u) * per_gear)
-    else:
-        torque = per_gear[powertrain.select_gear(pt, radius, state.u)]
-    return torque / radius, params.brakes.brake_torque_max / radius
-
-
-def select_gear(params: VehicleParams, speed_mps):
-    """0-based gear index the speed-based gear choice uses (:func:`powertrain.select_gear`)."""
-    return powertrain.select_gear(params.powertrain, params.wheels.wheel_radius, speed_mps)
-
-
-# --------------------------------------------------------------------------------------------
-# Roll stiffness and handling balance
-# --------------------------------------------------------------------------------------------
-
-
-def wheelbase(params: VehicleParams):
-    """Wheelbase L = a + b [m]."""
-    return params.a + params.b
-
-
-def roll_stiffness(params: VehicleParams):
-    """Axle roll stiffnesses ``K_phi = k t^2/2 + K_arb`` [N m/rad] as ``(front, rear)``."""
-    return suspension.axle_roll_stiffness(params.suspension)
-
-
-def roll_front_share(params: VehicleParams):
-    """Front share of the total roll stiffness, ``K_f / (K_f + K_r)`` [-]."""
-    kf, kr = roll_stiffness(params)
-    return kf / (kf + kr)
-
-
-def roll_axis_height(params: VehicleParams):
-    """Roll-axis height at the mass centre, ``h_r = (h_rf b + h_rr a) / L`` [m] (thesis 2.22)."""
-    return suspension.roll_axis_height(params.suspension, params.a, params.b)
-
-
-def roll_gradient(params: VehicleParams):
-    """Steady roll angle per lateral acceleration of this model [rad per m/s^2].
-
-    ``m (h_cg - h_r) / (K_f + K_r)`` (roll moment of the lateral tyre forces about the roll
-    axis over the total roll stiffness; the overturning moment of the displaced mass centre is
-    neglected, see :func:`overturning_ratio`).
-    """
-    return suspension.roll_gradient(params.suspension, params.mass, params.a, params.b, params.h_cg)
-
-
-def overturning_ratio(params: VehicleParams):
-    """Size of the neglected overturning moment, ``m g (h_cg - h_r) / K_phi`` [-].
-
-    The roll gradient with that moment included would be larger by ``1 / (1 - ratio)``.
-    """
-    kf, kr = roll_stiffness(params)
-    return params.mass * GRAVITY_MPS2 * (params.h_cg - roll_axis_height(params)) / (kf + kr)
-
-
-def achievable_roll_share_range(params: VehicleParams) -> tuple[float, float]:
-    """Front roll-stiffness shares reachable with non-negative anti-roll bars [-].
-
-    At the current total roll stiffness ``K = K_f + K_r``: from ``k_f t_f^2 / (2 K)`` (no front
-    bar) to ``1 - k_r t_r^2 / (2 K)`` (no rear bar). Needs concrete parameters.
-    """
-    sf, sr = suspension.spring_roll_stiffness(params.suspension)
-    total = sum(float(k) for k in roll_stiffness(params))
-    return float(sf) / total, 1.0 - float(sr) / total
-
-
-def with_roll_front_share(params: VehicleParams, share) -> VehicleParams:
-    """Set the front share of the total roll stiffness, keeping the total fixed.
-
-    The anti-roll bars take up the change: ``K_arb,f = share K - k_f t_f^2 / 2`` and
-    ``K_arb,r = (1 - share) K - k_r t_r^2 / 2``. Differentiable in ``share`` (and in the
-    parameters); high share = more understeer, low = more oversteer (SPEC section 3).
-
-    Args:
-        params: vehicle parameters.
-        share: front share in (0, 1); when concrete it must lie in
-            :func:`achievable_roll_share_range` (non-negative bars).
-
-    Returns:
-        The parameters with new ``k_arb_front`` / ``k_arb_rear``.
-
-    Raises:
-        ValueError: a concrete share outside (0, 1) or outside the achievable range.
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> p = with_roll_front_share(default_car(), 0.7)
-        >>> round(float(roll_front_share(p)), 6)
-        0.7
-    """
-    kf, kr = roll_stiffness(params)
-    total = kf + kr
-    sf, sr = suspension.spring_roll_stiffness(params.suspension)
-    if not isinstance(share, jax.core.Tracer) and not any(
-        isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(params)
-    ):
-        s = float(share)
-        lo, hi = achievable_roll_share_range(params)
-        if not (0.0 < s < 1.0) or not math.isfinite(s):
-            raise ValueError(f"roll front share: expected a number in (0, 1), got {s}")
-        if s < lo - 1e-12 or s > hi + 1e-12:
-            raise ValueError(
-                f"roll front share {s:.4f} needs a negative anti-roll bar; with these springs "
-                f"and a total roll stiffness of {float(total):.0f} N m/rad the achievable range "
-                f"is {lo:.4f} .. {hi:.4f}"
-            )
-    return replace_fields(
-        params, k_arb_front=share * total - sf, k_arb_rear=(1.0 - share) * total - sr
-    )
-
-
-def weight_front_share(params: VehicleParams):
-    """Static front axle load share ``b / L`` [-] (thesis 2.23)."""
-    return params.b / wheelbase(params)
-
-
-#: Documented range of :func:`with_weight_front_share` [-] (front-heavy 0.65 to rear-engined
-#: 0.35 covers road cars from front-drive saloons to rear-engined sports cars).
-WEIGHT_SHARE_RANGE = (0.35, 0.65)
-
-
-def with_weight_front_share(params: VehicleParams, share) -> VehicleParams:
-    """Move the mass centre along the car so that the front axle carries ``share`` of the
-    weight, at fixed wheelbase and fixed yaw inertia (a balance lever: ballast or component
-    placement; Milliken & Milliken 1995, ch. 5: the static weight distribution sets the
-    tyres' share of the understeer gradient).
-
-    Differentiable in ``share``; a concrete value must lie in :data:`WEIGHT_SHARE_RANGE`.
-
-    Example:
-        >>> from diffveh.io.presets import default_car
-        >>> p = with_weight_front_share(default_car(), 0.5)
-        >>> round(float(p.a / (p.a + p.b)), 6)
-        0.5
-    """
-    if not isinstance(share, jax.core.Tracer):
-        s = float(share)
-        lo, hi = WEIGHT_SHARE_RANGE
-        if not (math.isfinite(s) and lo <= s <= hi):
-            raise ValueError(f"weight front share: expected a number in [{lo}, {hi}], got {s}")
-    length = wheelbase(params)
-    return dataclasses.replace(params, a=(1.0 - share) * length, b=share * length)

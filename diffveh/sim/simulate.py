@@ -1,30 +1,29 @@
-"""One closed-loop lap: driver + 10-DOF vehicle on a track, in a fixed-length ``lax.scan``.
+"""One closed-loop lap: driver + 10-DOF vehicle on a track, in a fixed-length time loop
+(docs/physics.md section 9).
 
-The pose is carried in track (Frenet) coordinates, integrated with the vehicle (SPEC sec. 3):
+The loop integrates a :class:`~diffveh.sim.frenet.LapState`: the vehicle state and the pose
+in track (Frenet) coordinates (:mod:`diffveh.sim.frenet`). One step (:func:`step`) reads like
+the physics: preview and driver (:func:`~diffveh.sim.lap_controls.controls`: the law's
+steering command through the driver's reaction delay and steering lag, one pedal signal;
+controls held over the step), then the vehicle model (loads, tyres, body forces inside
+``vehicle.evaluate``, the normal-load fixed point warm-started from the previous step's
+solution), then the integrator. The lap starts at s = 0 on the line at the reference speed,
+in the linear steady turn of the driver's previewed curvature, and runs until the finish line
+or a step budget (static): the time loop (:mod:`diffveh.numerics.loop`) is a ``while_loop``
+over blocks of steps that ends when the lap (under ``vmap``: every lap of the batch) is done
+(``SimConfig.early_exit``), or a ``scan`` over the whole budget that skips the steps after the
+finish (``lax.cond``), which reverse mode goes through too. The lap time is the finish-line
+crossing interpolated within its step, which is a differentiable function of the parameters.
 
-    ds/dt    = (u cos(dpsi) - v sin(dpsi)) / (1 - n kappa(s))
-    dn/dt    =  u sin(dpsi) + v cos(dpsi)
-    ddpsi/dt =  dpsi_vehicle/dt - kappa(s) ds/dt
+Failures are data (docs/physics.md section 9): leaving the track (|offset| beyond the half
+width), spinning (|heading error| > 90 deg), and a non-finite state are flagged with the time
+and distance they first happened; a non-finite state freezes the run at its last finite state
+so a batch goes on. What a lap returns is a :class:`~diffveh.sim.lap_result.LapResult`.
 
-with ``n`` the lateral offset (left positive) and ``dpsi`` the heading error; they give offset
-and heading error directly and smoothly (no nearest-point search in the loop, so costs are
-smooth functions of the parameters). World x, y, psi are integrated too, for plots.
-
-One step (:func:`step`) reads like the physics: preview and driver (the law's steering
-command through the driver's reaction delay and steering lag,
-:func:`diffveh.driving.driver.human_steer`; controls held over the step), then the vehicle model
-(loads, tyres, body forces inside ``vehicle.evaluate``, the normal-load fixed point warm-started
-from the previous step's solution), then the integrator. The lap starts at s = 0 on the line
-at the reference speed and runs until the finish line or a step budget (static): the time
-loop (:mod:`diffveh.numerics.loop`) is a ``while_loop`` over blocks of steps that ends when the lap
-(under ``vmap``: every lap of the batch) is done (``SimConfig.early_exit``), or a ``scan``
-over the whole budget that skips the steps after the finish (``lax.cond``), which reverse
-mode goes through too. The lap time is the finish-line crossing
-interpolated within its step, which is a differentiable function of the parameters.
-
-Failures are data (SPEC sec. 7): leaving the track (|offset| beyond the half width), spinning
-(|heading error| > 90 deg), and a non-finite state are flagged with the time and distance they
-first happened; a non-finite state freezes the run at its last finite state so a batch goes on.
+Why this module is longer than 400 lines: the lap's static settings (:class:`SimConfig`), its
+step budget and the time loop that uses them are one unit; the pose, the driver's commands
+and the result containers live in :mod:`diffveh.sim.frenet`,
+:mod:`diffveh.sim.lap_controls` and :mod:`diffveh.sim.lap_result`.
 """
 
 from __future__ import annotations
@@ -38,11 +37,13 @@ import jax.numpy as jnp
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track, interpolate
-from diffveh.model import envelope, resistance, suspension, tire, vehicle, wheel
-from diffveh.model.vehicle import LoadGuess, VehicleParams, VehicleState
-from diffveh.numerics import fastmath, integrate, loop
-from diffveh.numerics.safe import smooth_abs, smooth_max
-from diffveh.sim import metrics
+from diffveh.model import envelope, equilibrium, pedals, vehicle
+from diffveh.model.vehicle import LoadGuess, VehicleParams
+from diffveh.numerics import integrate, loop
+from diffveh.sim import frenet, metrics
+from diffveh.sim.frenet import LapState, initial_state
+from diffveh.sim.lap_controls import controls
+from diffveh.sim.lap_result import History, LapResult
 from diffveh.sim.metrics import SPIN_HEADING_RAD, LapMetrics, Summary
 
 __all__ = [
@@ -74,7 +75,7 @@ class SimConfig:
 
     Attributes:
         dt: [s] time step.
-        method: integrator (``"rk4"``, ``"heun"``, ``"euler"``), see
+        method: integrator (``"euler"``, the default: explicit Euler; ``"heun"``, ``"rk4"``), see
         :mod:`diffveh.numerics.integrate`.
         t_max: [s] simulated time budget (fixes the number of steps); None: chosen from the
             track length (see :func:`n_steps_for`).
@@ -96,14 +97,14 @@ class SimConfig:
             ``cond`` becomes a select and the batch runs its whole budget.
         jacking_passes: passes of the normal-load / jacking / compliance-steer fixed point
             per model evaluation, warm-started from the previous step's solution; None: the
-            cold start of ``vehicle.n_jacking_iter`` passes (the SPEC's 10) at every
+            cold start of ``VehicleConfig.n_jacking_iter`` passes (10) at every
             evaluation. Two warm passes give the same lap as ten cold ones within 1 N of
             normal load (``tests/test_simulate.py``).
         vehicle: the vehicle model's static settings.
     """
 
-    dt: float = 2e-3
-    method: str = "rk4"
+    dt: float = integrate.DEFAULT_DT
+    method: str = integrate.DEFAULT_METHOD
     t_max: float | None = None
     record_every: int = 10
     smooth_gear: bool = True
@@ -122,106 +123,6 @@ class SimConfig:
             )
         if self.t_max is not None and not self.t_max > 0:
             raise ValueError(f"t_max: expected a positive time in s, got {self.t_max}")
-
-
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class LapState:
-    """What a lap integrates: the vehicle state and the track-relative pose.
-
-    Attributes:
-        car: the :class:`~diffveh.model.vehicle.VehicleState`.
-        s: () [m] distance travelled along the track since the start (not wrapped).
-        n: () [m] lateral offset from the reference line, left positive.
-        dpsi: () [rad] heading error psi - psi_track.
-    """
-
-    car: VehicleState
-    s: jax.Array
-    n: jax.Array
-    dpsi: jax.Array
-
-
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class History:
-    """A lap's time histories: one record every ``record_every`` steps (leading axis K; a
-    leading batch axis before it in a batch), frozen after the finish.
-
-    Attributes:
-        t: (K,) [s] time.
-        s: (K,) [m] distance along the track.
-        x: (K,) [m] world x of the mass centre.
-        y: (K,) [m] world y.
-        offset: (K,) [m] lateral offset, left positive.
-        heading_error: (K,) [rad] psi - psi_track.
-        steer: (K,) [rad] steering command (road-wheel angle before roll / compliance steer).
-        pedal: (K,) [-] throttle > 0 > brake.
-        speed: (K,) [m/s] forward speed u.
-        v_target: (K,) [m/s] the driver's target speed.
-        lateral_velocity: (K,) [m/s] v.
-        lateral_acceleration: (K,) [m/s^2].
-        yaw_rate: (K,) [rad/s] r.
-        roll: (K,) [rad] phi.
-        pitch: (K,) [rad] theta.
-        fz: (K, 4) [N] tyre normal loads.
-        utilisation: (K, 4) [-] tyre utilisation.
-        gear: (K,) [-] engaged gear (1-based).
-        off_track: (K,) [bool] the mass centre is beyond a track edge.
-        active: (K,) [bool] the record is before the finish (and the state finite).
-    """
-
-    t: jax.Array
-    s: jax.Array
-    x: jax.Array
-    y: jax.Array
-    offset: jax.Array
-    heading_error: jax.Array
-    steer: jax.Array
-    pedal: jax.Array
-    speed: jax.Array
-    v_target: jax.Array
-    lateral_velocity: jax.Array
-    lateral_acceleration: jax.Array
-    yaw_rate: jax.Array
-    roll: jax.Array
-    pitch: jax.Array
-    fz: jax.Array
-    utilisation: jax.Array
-    gear: jax.Array
-    off_track: jax.Array
-    active: jax.Array
-
-
-@jax.tree_util.register_dataclass
-@dataclasses.dataclass(frozen=True)
-class LapResult:
-    """A simulated lap: its :class:`History` and its :class:`~diffveh.sim.metrics.Summary`.
-
-    The summary's fields read directly too (``res.lap_time`` is ``res.summary.lap_time``),
-    then the history's (``res.speed`` is ``res.history.speed``); ``res.off_track`` is the
-    summary's flag, the per-record one is ``res.history.off_track``.
-
-    Attributes:
-        history: the time histories.
-        summary: the lap's figures (lap time, flags, offsets, smooth cost terms).
-    """
-
-    history: History
-    summary: Summary
-
-    def __getattr__(self, name):
-        # only called for names that are not fields; guard the fields themselves so that a
-        # half-built object (unpickling, tree unflattening) cannot recurse
-        if name.startswith("__") or name in ("history", "summary"):
-            raise AttributeError(name)
-        for part in (self.summary, self.history):
-            if name in _FIELDS[type(part)]:
-                return getattr(part, name)
-        raise AttributeError(f"LapResult has no field {name!r}")
-
-
-_FIELDS = {cls: {f.name for f in dataclasses.fields(cls)} for cls in (History, Summary)}
 
 
 @jax.tree_util.register_dataclass
@@ -282,95 +183,6 @@ def n_steps_for(track_or_length, config: SimConfig, limits=None, aggression=None
     return config.record_every * math.ceil(n / config.record_every)
 
 
-def initial_state(vehicle_params: VehicleParams, track: Track, v0, curvature=None) -> LapState:
-    """On the reference line at s = 0, heading along it at speed ``v0``, wheels rolling.
-
-    The car starts in the linear model's steady turn of ``curvature`` (default: the track's
-    at s = 0; a lap passes the driver's previewed target curvature)
-    (:func:`diffveh.model.vehicle.steady_cornering_state`: yaw rate, lateral velocity, roll and
-    tyre slips), so that a lap starting on a curve does not begin with a yaw and tyre-slip
-    transient.
-    """
-    tp = interpolate(track, jnp.zeros(()))
-    kappa = tp.curvature if curvature is None else curvature
-    car = vehicle.steady_cornering_state(vehicle_params, v0, kappa)
-    car = dataclasses.replace(car, x=tp.x, y=tp.y, psi=tp.heading)
-    zero = jnp.zeros_like(car.u)
-    return LapState(car=car, s=zero, n=zero, dpsi=zero)
-
-
-def _frenet_rates(state: LapState, d_car: VehicleState, kappa):
-    """ds/dt, dn/dt, d(dpsi)/dt of the track-relative pose (module docstring)."""
-    c, s_ = fastmath.cos(state.dpsi), fastmath.sin(state.dpsi)
-    u, v = state.car.u, state.car.v
-    # 1 - n kappa stays positive on track; bounded smoothly away from 0 far off it
-    scale = smooth_max(1.0 - state.n * kappa, 0.1, 0.05)
-    s_dot = (u * c - v * s_) / scale
-    n_dot = u * s_ + v * c
-    return s_dot, n_dot, d_car.psi - kappa * s_dot
-
-
-def _normalised_slip(vehicle_params: VehicleParams, car: VehicleState):
-    """(4,) [-] each tyre's slip ratio over its peak slip ratio, ``|kappa| / kappa_p``
-    (smooth), with the peak at the static loads (it changes by a few per cent over the loads
-    of a lap for S1).
-
-    The slip angle is left out on purpose: with ``sqrt((kappa / kappa_p)^2 + (alpha /
-    alpha_p)^2)`` the ABS released the brakes whenever the car cornered near its limit, and
-    the limit driver arrived too fast (thesis course, aggression 1.0: off track at 350 m and
-    spun; docs/envelope.md section 3)."""
-    tp = wheel.axle_tire(vehicle_params.wheels)
-    w = suspension.static_corner_loads(vehicle_params.mass, vehicle_params.a, vehicle_params.b)
-    kappa_p, _ = tire.peak_slips(tp, w)
-    return smooth_abs(car.slip_long / kappa_p, 1e-6)
-
-
-def controls(
-    vehicle_params,
-    driver,
-    model,
-    track,
-    v_ref,
-    state: LapState,
-    memory: drv.DriverState,
-    config: SimConfig,
-):
-    """The driver's commands at ``state``: (Controls, steer, pedal, preview, next memory).
-
-    The law's steering command passes through the driver's reaction delay and steering lag
-    (:func:`diffveh.driving.driver.human_steer`); ``model`` is the driver's internal model of the
-    car.
-    """
-    pv = drv.preview(driver, track, v_ref, state.s, state.car.u)
-    command = drv.lateral_control(
-        driver, model, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target
-    )
-    steer, memory = drv.human_steer(driver, memory, command, config.dt)
-    if driver.speed_law == "feedforward":
-        v_t, a_t = drv.reference_ahead(driver, track, v_ref, state.s, state.car.u)
-        drive_force, brake_force = vehicle.full_pedal_forces(
-            vehicle_params, state.car, smooth=config.smooth_gear
-        )
-        wh = vehicle_params.wheels
-        front = vehicle_params.powertrain.drive_front_share
-        driven = suspension.per_wheel(front, 1.0 - front) > 0.0
-        mass = model.mass + 4.0 * wh.wheel_inertia / wh.wheel_radius**2
-        resist = resistance.level_road_resistance(
-            vehicle_params.resistance, vehicle_params.mass, state.car.u, vehicle.GRAVITY_MPS2
-        )
-        pedal = drv.feedforward_pedal(
-            driver, mass, v_t, a_t, state.car.u, resist, drive_force, brake_force
-        )
-        pedal = drv.slip_control(driver, pedal, _normalised_slip(vehicle_params, state.car), driven)
-        pv = dataclasses.replace(pv, v_target=v_t)
-    else:
-        pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u)
-    ctrl = vehicle.controls_from_pedals(
-        vehicle_params, state.car, steer, pedal, smooth=config.smooth_gear
-    )
-    return ctrl, steer, pedal, pv, memory
-
-
 def step(
     vehicle_params,
     driver,
@@ -403,7 +215,7 @@ def step(
     def rhs(y: LapState, t):
         d_car, out = vehicle.evaluate(y.car, ctrl, vehicle_params, vcfg, start)
         kappa = interpolate(track, y.s).curvature
-        s_dot, n_dot, dpsi_dot = _frenet_rates(y, d_car, kappa)
+        s_dot, n_dot, dpsi_dot = frenet.pose_rates(y, d_car, kappa)
         return LapState(car=d_car, s=s_dot, n=n_dot, dpsi=dpsi_dot), out
 
     # integrate: one fixed step of the chosen scheme (outputs from its first stage)
@@ -452,7 +264,7 @@ def _record(vehicle_params, c: LapCarry, t, out, steer, pedal, pv, excess) -> Hi
         pitch=st.car.theta,
         fz=out.fz,
         utilisation=out.utilisation,
-        gear=vehicle.select_gear(vehicle_params, st.car.u) + 1,
+        gear=pedals.select_gear(vehicle_params, st.car.u) + 1,
         off_track=excess > 0,
         active=~c.done,
     )
@@ -473,7 +285,7 @@ def _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget
     c = LapCarry(
         state=state0,
         memory=memory0,
-        guess=vehicle.steady_load_guess(vehicle_params, v_ref[0], pv0.kappa_target),
+        guess=equilibrium.steady_load_guess(vehicle_params, v_ref[0], pv0.kappa_target),
         i=jnp.zeros((), jnp.int32),
         done=jnp.zeros((), bool),
         metrics=metrics.init(jnp.full_like(zero, t_budget)),
@@ -554,8 +366,8 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
         return jax.lax.cond(c.done | (c.i >= n_steps), _frozen, live, c)
 
     if config.checkpoint:
-        # reverse mode stores only each step's carry and recomputes the step (SPEC sec. 10:
-        # 4.8x the forward time and < 1 GB instead of 12-20x and several GB)
+        # reverse mode stores only each step's carry and recomputes the step (memory of one
+        # carry per step; docs/performance.md, "Gradients")
         one = jax.checkpoint(one)
 
     def chunk(c, _):  # one recording interval: keep the record of its first step
@@ -609,11 +421,14 @@ def simulate_lap(
         :class:`LapResult`.
 
     Example:
-        >>> from diffveh import presets, driver, track_io
+        >>> import numpy as np
+        >>> from diffveh.driving import centreline, driver
+        >>> from diffveh.io import presets
+        >>> ring = centreline.process(centreline.circle_points(50.0, 100), np.full(100, 4.0),
+        ...                           np.full(100, 4.0), correct_widths=False)
         >>> car = presets.get_preset("understeer")
-        >>> trk, _ = track_io.load_track("windsor_f463")
-        >>> res = simulate_lap(car, driver.make_driver(car), trk)
-        >>> bool(res.completed)
+        >>> res = simulate_lap(car, driver.make_driver(car), ring)
+        >>> bool(res.completed and not res.off_track)
         True
     """
     limits = sp.SpeedProfileParams() if limits is None else limits
@@ -622,15 +437,41 @@ def simulate_lap(
     return _simulate_jit(vehicle_params, driver, track, limits, config, n_steps)
 
 
+def compile_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
+    """:func:`simulate_lap`'s program compiled ahead of time, to time compilation and run apart.
+
+    Returns ``g(vehicle_params, driver, track, limits) -> LapResult`` (the same shapes and
+    ``config``/``n_steps``; calling it never recompiles).
+    """
+    return _simulate_jit.lower(vehicle_params, driver, track, limits, config, n_steps).compile()
+
+
+def compilation_count() -> int:
+    """How many lap programs :func:`simulate_lap` has compiled in this process (one per track
+    length, config and step count: a no-recompile check)."""
+    return _simulate_jit._cache_size()
+
+
 def lap_function(track: Track, config: SimConfig, n_steps: int):
     """A pure ``f(vehicle_params, driver, limits) -> LapResult`` for one track and config.
 
-    Use it to ``vmap`` over any parameter leaf or to differentiate; ``n_steps`` must be
-    static (e.g. :func:`n_steps_for` at the slowest limits of a batch or an optimisation).
+    Use it to ``jit``, ``vmap`` over any parameter leaf (``jax.vmap(lambda d: f(car, d,
+    limits).lap_time)(drivers)``) or to differentiate; ``n_steps`` must be static (e.g.
+    :func:`n_steps_for` at the slowest limits of a batch or an optimisation).
 
     Example:
-        >>> f = lap_function(trk, SimConfig(), n_steps_for(trk, SimConfig(), limits))
-        >>> times = jax.vmap(lambda d: f(car, d, limits).lap_time)(drivers)
+        >>> import dataclasses
+        >>> import numpy as np
+        >>> from diffveh.driving import centreline, driver
+        >>> from diffveh.io import presets
+        >>> ring = centreline.process(centreline.circle_points(50.0, 100), np.full(100, 4.0),
+        ...                           np.full(100, 4.0), correct_widths=False)
+        >>> car, limits = presets.default_car(), sp.SpeedProfileParams()
+        >>> f = lap_function(ring, SimConfig(), n_steps_for(ring, SimConfig(), limits))
+        >>> d = driver.make_driver(car)
+        >>> lap_time = jax.jit(lambda kp: f(car, dataclasses.replace(d, kp=kp), limits).lap_time)
+        >>> bool(10.0 < lap_time(d.kp) < 30.0)  # 314 m at about 18 m/s
+        True
     """
 
     def f(vehicle_params, driver, limits):

@@ -9,7 +9,8 @@ Closed-loop rig (continuous-time, integrated with the vehicle; not a driver mode
 * Path: lateral offset ``d = R - rho`` (left of the circle positive, ``rho`` the distance from
   the centre) and its rate ``d' = -d(rho)/dt``. Desired error dynamics
   ``d'' + 2 xi w d' + w^2 d = 0`` give the corrective curvature
-  ``kappa_c = -(2 xi w d' + w^2 d) / u^2`` (SPEC section 6) and ``kappa_ref = 1/R + kappa_c``.
+  ``kappa_c = -(2 xi w d' + w^2 d) / u^2`` (the form of the driver's ``heilmeier``
+  curvature law, docs/driver.md "The three lateral laws") and ``kappa_ref = 1/R + kappa_c``.
 * Steer ``delta = L kappa_ref + K_p (kappa_ref - psi_dot / u) + I``, ``dI/dt = K_i (kappa_ref -
   psi_dot / u)``: kinematic feedforward, curvature feedback and an integrator that learns the
   understeer, so that the radius is held with zero steady offset whatever the car's balance.
@@ -25,12 +26,21 @@ Closed-loop rig (continuous-time, integrated with the vehicle; not a driver mode
 
 A sample counts as *steady* while the car holds the radius (``|d| < hold_tolerance_m``) and
 the run stops when it leaves it by more than ``fail_offset_m`` or the body slip angle exceeds
-``fail_slip_rad`` (the limit has been passed).
+``fail_slip_rad`` (the limit has been passed). docs/physics.md section 11 describes the test
+and section 3a tabulates the shipped cars' figures.
+
+Why this module is longer than 400 lines: it is one test (ISO 4138) in one place: the rig
+(path, steer and speed loops, traction control), the runs that drive the car with it (the
+speed ramp, a constant-speed hold; the constant-steer hold beside them) and
+:func:`summarise`, which reads the ramp's samples; no part of it is used without the others.
 
 Example:
     >>> from diffveh.io.presets import default_car
-    >>> run = constant_radius_test(default_car(), SteadyStateConfig(ay_end_mps2=2.0))
-    >>> summary = summarise(default_car(), run)
+    >>> car = default_car()
+    >>> run = constant_radius_test(car, SteadyStateConfig(ay_end_mps2=2.0))
+    >>> summary = summarise(car, run)
+    >>> bool(summary["understeer_gradient_deg_per_g"] > 0)  # the default car understeers
+    True
 """
 
 from __future__ import annotations
@@ -43,7 +53,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from diffveh.model import bicycle, resistance, vehicle
+from diffveh.model import balance, bicycle, equilibrium, resistance, vehicle
 from diffveh.model.suspension import GRAVITY_MPS2, per_wheel
 from diffveh.model.vehicle import Controls, VehicleParams, VehicleState
 from diffveh.numerics import integrate, loop
@@ -255,7 +265,7 @@ def _rig_rhs(params: VehicleParams, cfg: SteadyStateConfig, speed_fn):
 
 
 def _initial_rig_state(params: VehicleParams, radius, speed) -> _RigState:
-    car = vehicle.static_state(params, speed)
+    car = equilibrium.static_state(params, speed)
     car = dataclasses.replace(car, r=car.u / radius)
     resist = resistance.level_road_resistance(params.resistance, params.mass, speed, GRAVITY_MPS2)
     ay = speed**2 / radius
@@ -341,7 +351,9 @@ def constant_radius_test(params: VehicleParams, cfg: SteadyStateConfig = SteadyS
 
     Example:
         >>> from diffveh.io.presets import default_car
-        >>> run = constant_radius_test(default_car(), SteadyStateConfig(ay_end_mps2=1.0))
+        >>> run = constant_radius_test(default_car(), SteadyStateConfig(ay_end_mps2=2.0))
+        >>> bool(run.valid.all() and abs(run.offset[run.valid]).max() < 1.0)  # held the circle
+        True
     """
     n_steps = math.ceil(cfg.duration_s / cfg.dt_s)
     n_records = max(1, n_steps // cfg.record_every)
@@ -377,6 +389,8 @@ def hold_circle(
     Example:
         >>> from diffveh.io.presets import default_car
         >>> s, out, steer = hold_circle(default_car(), 100.0, 20.0, duration_s=2.0)
+        >>> round(float(out.ay), 0)  # u^2 / R [m/s^2]
+        4.0
     """
     cfg = SteadyStateConfig(radius_m=radius_m, dt_s=dt_s, method=method, settle_s=duration_s)
     record_every = max(1, round(duration_s / dt_s))
@@ -401,7 +415,7 @@ def _hold_steer(params, steer, speed, dt, n_steps: int, method: str):
         )
         return vehicle.derivatives(car, controls, params), params.mass * 0.5 * e_u
 
-    y0 = (vehicle.static_state(params, speed), jnp.zeros_like(speed))
+    y0 = (equilibrium.static_state(params, speed), jnp.zeros_like(speed))
     y, _ = integrate.integrate(rhs, y0, dt, n_steps, method, observe=lambda y, t: 0.0)
     return y[0]
 
@@ -421,6 +435,8 @@ def hold_steer(
     Example:
         >>> from diffveh.io.presets import default_car
         >>> s = hold_steer(default_car(), 20.0, 0.002, duration_s=1.0)
+        >>> bool(s.r > 0)  # a left steer yaws the car to the left
+        True
     """
     n_steps = round(duration_s / dt_s)
     return _hold_steer(
@@ -450,7 +466,7 @@ def summarise(params: VehicleParams, run: CircleRun, cfg: SteadyStateConfig = St
         (:func:`diffveh.model.bicycle.understeer_gradient`), ``limit_understeer_gradient_deg_per_g``
         (slope over 75-95 % of the maximum), ``max_lateral_acceleration_mps2`` (largest a_y
         while holding the radius), ``roll_gradient_deg_per_g`` (fit over the same low range),
-        ``linear_roll_gradient_deg_per_g`` (:func:`diffveh.model.vehicle.roll_gradient`),
+        ``linear_roll_gradient_deg_per_g`` (:func:`diffveh.model.balance.roll_gradient`),
         ``steer_at_low_ay_deg`` (intercept, ~ L/R), ``steer_vs_ay`` (pairs [a_y m/s^2,
         steer deg] every 0.5 m/s^2 up to the limit), and the arrays of the handling diagram
         under ``"curve"`` (a_y [m/s^2], steer [deg] of the steady samples up to the maximum a_y).
@@ -498,10 +514,10 @@ def summarise(params: VehicleParams, run: CircleRun, cfg: SteadyStateConfig = St
         "linear_model_critical_speed_mps": critical_lin,
         "max_lateral_acceleration_mps2": ay_max,
         "roll_gradient_deg_per_g": roll_slope * _DEG_PER_G,
-        "linear_roll_gradient_deg_per_g": float(vehicle.roll_gradient(params)) * _DEG_PER_G,
+        "linear_roll_gradient_deg_per_g": float(balance.roll_gradient(params)) * _DEG_PER_G,
         "steer_at_low_ay_deg": math.degrees(intercept),
         "kinematic_steer_deg": math.degrees(float(params.a + params.b) / cfg.radius_m),
-        "roll_front_share": float(vehicle.roll_front_share(params)),
+        "roll_front_share": float(balance.roll_front_share(params)),
         "radius_m": cfg.radius_m,
         "fit_range_mps2": [float(lo), float(hi)],
         "limit_reached": stopped,
