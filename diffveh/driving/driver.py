@@ -1,4 +1,5 @@
-"""The driver: preview, three lateral laws, human limitations, tanh speed control (SPEC sec. 6).
+"""The driver: preview, three lateral laws, human limitations, tanh speed control (docs/driver.md;
+docs/physics.md sec. 8).
 
 Preview (thesis sec. 4.3, eq. 4.3): the look-ahead distance is ``l = 5 + 0.5 u`` metres, read
 at the fractions ``[0, .1, .2, .3, .4, .6, .8, 1]`` of it (static shapes). The previewed track
@@ -39,7 +40,8 @@ believed wheelbase ``L = a + b`` and understeer gradient ``K_us`` [rad per m/s^2
 
 Every law's output is limited smoothly, ``delta_max tanh(delta / delta_max)``.
 
-Human limitations (SPEC sec. 6; :data:`PROFILES`). The steering command passes through
+Human limitations (docs/driver.md, "Human limitations"; :data:`PROFILES`). The steering command
+passes through
 
 1. a pure reaction delay ``reaction_delay_s`` (0-0.4 s): a fixed-size buffer of past commands
    (:class:`DriverState`, :func:`history_length`) read with linear interpolation between the
@@ -64,7 +66,13 @@ a 1234 kg car weighs 1000 kg has skill 0.81).
 
 Longitudinal law (thesis eq. 3.11): ``t = tanh(k_u e_u^3)``, ``e_u = v_target - u``, with
 ``k_u = 0.2 s^3/m^3``; t > 0 is throttle through the engine map in the current gear, t < 0 brake
-through the maximum brake torque and bias (:func:`diffveh.model.vehicle.pedal_torques`).
+through the maximum brake torque and bias (:func:`diffveh.model.pedals.pedal_torques`).
+
+Why this module is longer than 400 lines: the driver is one concept read by one step: its
+parameters and named profiles (about 250 lines of documented data) and the laws that read them
+(preview, the three lateral laws, the human delay and lag, the two speed laws with slip
+control); splitting the laws from the parameters they document would send a reader to two files
+for every gain.
 """
 
 from __future__ import annotations
@@ -79,6 +87,7 @@ from diffveh.driving.track import Track, interpolate, periodic_interp
 from diffveh.model import bicycle
 from diffveh.model.powertrain import smoothstep
 from diffveh.numerics import fastmath
+from diffveh.numerics.fields import param, specs
 from diffveh.numerics.safe import smooth_clip, smooth_max
 
 #: Preview fractions of the look-ahead distance (thesis Fig. 4.6).
@@ -105,6 +114,10 @@ TAN_HEADING_LIMIT_RAD = math.radians(80.0)
 MAX_REACTION_DELAY_S = 0.4
 
 
+#: Range of every internal-model multiplier.
+MULTIPLIER_BOUNDS = (0.25, 4.0)
+
+
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
 class ModelMultipliers:
@@ -120,13 +133,15 @@ class ModelMultipliers:
         understeer_gradient: () [-] on the understeer gradient that results.
     """
 
-    mass: float = 1.0
-    a: float = 1.0
-    b: float = 1.0
-    c_front: float = 1.0
-    c_rear: float = 1.0
-    roll_steer: float = 1.0
-    understeer_gradient: float = 1.0
+    mass: float = param("-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0)
+    a: float = param("-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0)
+    b: float = param("-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0)
+    c_front: float = param("-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0)
+    c_rear: float = param("-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0)
+    roll_steer: float = param("-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0)
+    understeer_gradient: float = param(
+        "-", *MULTIPLIER_BOUNDS, "internal-model multiplier", default=1.0
+    )
 
 
 #: The multiplier names (keys of ``multipliers`` dicts and TOML ``[internal_model]`` tables).
@@ -195,19 +210,21 @@ class DriverParams:
         speed_law: static; one of :data:`SPEED_LAWS`.
     """
 
-    xi: float
-    omega: float
-    kp: float
-    speed_gain: float
-    preview_base: float
-    preview_time: float
+    xi: float = param("-", 0.2, 3.0, "damping ratio of the desired offset decay")
+    omega: float = param("rad/s", 0.1, 5.0, "natural frequency of the desired offset decay")
+    kp: float = param("rad m", 0.0, 20.0, "curvature feedback gain K_p")
+    speed_gain: float = param("s^3/m^3", 0.01, 5.0, "k_u in tanh(k_u e_u^3)")
+    preview_base: float = param("m", 0.0, 50.0, "constant part of the look-ahead distance")
+    preview_time: float = param("s", 0.0, 3.0, "speed-proportional part of the look-ahead distance")
     max_steer: float
-    reaction_delay_s: float
-    steer_lag_s: float
-    aggression: float
-    speed_kp: float
-    speed_lead_s: float
-    slip_limit: float
+    reaction_delay_s: float = param(
+        "s", 0.0, MAX_REACTION_DELAY_S, "pure delay of the steering command"
+    )
+    steer_lag_s: float = param("s", 0.0, 0.3, "time constant of the steering lag")
+    aggression: float = param("-", 0.3, 1.1, "fraction of the car's envelope used")
+    speed_kp: float = param("1/s", 0.0, 20.0, "feedforward speed law gain")
+    speed_lead_s: float = param("s", 0.0, 1.0, "feedforward speed law lead time")
+    slip_limit: float = param("-", 0.3, 3.0, "slip-control onset / peak slip ratio")
     multipliers: ModelMultipliers
     law: str = dataclasses.field(default=DEFAULT_LAW, metadata={"static": True})
     speed_law: str = dataclasses.field(default=DEFAULT_SPEED_LAW, metadata={"static": True})
@@ -236,25 +253,11 @@ class DriverState:
     steer: jax.Array
 
 
-#: Documented ranges of the driver's scalar leaves (input validation and optimiser bounds).
-BOUNDS = {
-    "xi": (0.2, 3.0),
-    "omega": (0.1, 5.0),
-    "kp": (0.0, 20.0),
-    "speed_gain": (0.01, 5.0),
-    "preview_base": (0.0, 50.0),
-    "preview_time": (0.0, 3.0),
-    "reaction_delay_s": (0.0, MAX_REACTION_DELAY_S),
-    "steer_lag_s": (0.0, 0.3),
-    "aggression": (0.3, 1.1),
-    "speed_kp": (0.0, 20.0),
-    "speed_lead_s": (0.0, 1.0),
-    "slip_limit": (0.3, 3.0),
-}
-#: Range of every internal-model multiplier.
-MULTIPLIER_BOUNDS = (0.25, 4.0)
+#: Documented ranges of the driver's scalar leaves, from the fields' specs
+#: (:mod:`diffveh.numerics.fields`; input validation and optimiser bounds).
+BOUNDS = {name: (s.lo, s.hi) for name, s in specs(DriverParams).items()}
 
-#: Default gains per law, chosen by the sweeps of ``scripts/tune_driver.py`` (docs/driver.md).
+#: Default gains per law, chosen by the sweeps of ``studies/tune_driver.py`` (docs/driver.md).
 #: The ``"eom"`` law does not use them (its gains are the ancestor's constants).
 DEFAULT_GAINS = {
     "heilmeier": {"xi": 0.8, "omega": 4.0, "kp": 4.0},
@@ -340,6 +343,8 @@ def internal_model(vehicle, multipliers=1.0) -> InternalModel:
     Example:
         >>> from diffveh.io.presets import default_car
         >>> im = internal_model(default_car(), {"mass": 1.25})
+        >>> round(float(im.mass), 1)  # believes the 1093.3 kg car is 25 % heavier
+        1366.6
     """
     if isinstance(multipliers, dict):
         multipliers = multipliers_of(multipliers)
@@ -393,7 +398,11 @@ def make_driver(
     Example:
         >>> from diffveh.io.presets import default_car
         >>> drv = make_driver(default_car(), profile="novice", law="thesis")
+        >>> drv.law, float(drv.reaction_delay_s), float(drv.multipliers.mass)
+        ('thesis', 0.3, 1.5)
         >>> drv = make_driver(default_car(), skill=1.5, kp=3.0)
+        >>> float(drv.multipliers.mass), float(drv.kp)
+        (1.5, 3.0)
     """
     prof = profile_settings(profile) if profile is not None else {"multipliers": {}, "gains": {}}
     profile_law = prof.pop("law", DEFAULT_LAW)
@@ -563,7 +572,7 @@ def slip_control(driver: DriverParams, pedal, rho, driven):
 
     ``rho`` (4,) is each wheel's slip ratio over its peak slip ratio (1 at the peak of the
     longitudinal curve of :func:`diffveh.model.tire.combined`; the slip angle is not counted, see
-    :func:`diffveh.sim.simulate._normalised_slip`).
+    :func:`diffveh.sim.lap_controls.normalised_slip`).
     Throttle is faded by a smoothstep from ``rho = slip_limit`` on the driven wheels to none
     ``SLIP_CONTROL_WIDTH`` later; brake likewise on all four wheels. The two are blended by a
     logistic of the pedal (smooth through 0). A spinning or locking wheel gives less force

@@ -1,4 +1,5 @@
-"""Reference speed profile of a closed track (thesis sec. 4.2, eq. 4.1; SPEC sec. 5).
+"""Reference speed profile of a closed track (thesis sec. 4.2, eq. 4.1;
+docs/physics.md sec. 7).
 
 Three passes over the uniformly sampled track (spacing ds):
 
@@ -27,6 +28,7 @@ import jax.numpy as jnp
 
 from diffveh.driving.track import Track
 from diffveh.model import envelope
+from diffveh.numerics.fields import param, specs
 from diffveh.numerics.safe import smooth_abs, smooth_max, smooth_min
 
 #: [m/s] smoothing width of the speed minima (smooth min error <= EPS_V / 2).
@@ -49,19 +51,21 @@ class SpeedProfileParams:
         v_max: () [m/s] top speed.
     """
 
-    a_lat_max: float = 7.0
-    a_brake_max: float = 7.0
-    a_drive_max: float = 3.0
-    v_max: float = 50.0
+    # the search boxes are the optimiser's realistic parts of the ranges (docs/optimisation.md)
+    a_lat_max: float = param(
+        "m/s^2", 1.0, 30.0, "lateral acceleration limit", default=7.0, search=(4.0, 10.0)
+    )
+    a_brake_max: float = param(
+        "m/s^2", 0.5, 30.0, "braking deceleration limit", default=7.0, search=(3.0, 10.0)
+    )
+    a_drive_max: float = param(
+        "m/s^2", 0.2, 20.0, "drive acceleration limit", default=3.0, search=(1.0, 5.0)
+    )
+    v_max: float = param("m/s", 2.0, 120.0, "top speed", default=50.0)
 
 
-#: Documented bounds of each limit (used to validate user input and by the optimiser).
-BOUNDS = {
-    "a_lat_max": (1.0, 30.0),
-    "a_brake_max": (0.5, 30.0),
-    "a_drive_max": (0.2, 20.0),
-    "v_max": (2.0, 120.0),
-}
+#: Documented bounds of each limit, from the fields' specs (:mod:`diffveh.numerics.fields`).
+BOUNDS = {name: (s.lo, s.hi) for name, s in specs(SpeedProfileParams).items()}
 
 
 def validate(params: SpeedProfileParams, where: str = "speed profile") -> SpeedProfileParams:
@@ -96,9 +100,15 @@ def speed_profile(track: Track, params: SpeedProfileParams = SpeedProfileParams(
         (M,) [m/s] reference speed at ``track.s``.
 
     Example:
-        >>> v = speed_profile(track, SpeedProfileParams(a_lat_max=8.0))
-        >>> float(profile_lap_time(track, v)) > 0
-        True
+        >>> import numpy as np
+        >>> from diffveh.driving import centreline
+        >>> ring = centreline.process(centreline.circle_points(50.0, 200), np.full(200, 4.0),
+        ...                           np.full(200, 4.0), correct_widths=False)
+        >>> v = speed_profile(ring, SpeedProfileParams(a_lat_max=8.0))
+        >>> round(float(v.mean()), 1)  # sqrt(8 m/s^2 * 50 m) all the way round
+        20.0
+        >>> round(float(profile_lap_time(ring, v)), 1)  # 2 pi 50 m / 20 m/s
+        15.7
     """
     ds = track.ds
     kappa_abs = smooth_abs(track.curvature, EPS_KAPPA)
@@ -169,8 +179,12 @@ def envelope_profile(track: Track, env, aggression=1.0):
         and the aggression).
 
     Example:
-        >>> from diffveh import envelope
-        >>> v = envelope_profile(track, envelope.cached_envelope(car), 0.9)
+        >>> from diffveh.io.presets import default_car
+        >>> from diffveh.io.track_io import load_track
+        >>> track, _ = load_track("Monza")
+        >>> # skipped: compiling the envelope takes about a minute on a 2-core CPU
+        >>> env = envelope.cached_envelope(default_car())  # doctest: +SKIP
+        >>> v = envelope_profile(track, env, 0.9)  # doctest: +SKIP
     """
     ds = track.ds
     kappa_abs = smooth_abs(track.curvature, EPS_KAPPA)

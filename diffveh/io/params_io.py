@@ -22,6 +22,8 @@ Example:
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> path = save_vehicle_toml(default_car(), folder / "car.toml")
     >>> p = load_vehicle_toml(path)
+    >>> round(float(p.mass), 1)
+    1093.3
 """
 
 from __future__ import annotations
@@ -35,16 +37,12 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
-from diffveh.io import presets
+from diffveh.io import presets, tire_sets
 from diffveh.io.output import write_new_text
 from diffveh.model import tire
-from diffveh.model.vehicle import (
-    VehicleParams,
-    get_field,
-    replace_fields,
-    with_roll_front_share,
-    with_weight_front_share,
-)
+from diffveh.model.balance import with_roll_front_share, with_weight_front_share
+from diffveh.model.vehicle import VehicleParams, field_spec, get_field, replace_fields
+from diffveh.numerics.fields import Spec
 
 __all__ = ["FIELDS", "get_vehicle", "load_vehicle_toml", "save_vehicle_toml", "vehicle_to_toml"]
 
@@ -54,173 +52,97 @@ _DEG_PER_KN = math.pi / 180.0 / 1000.0  # deg/kN -> rad/N
 
 @dataclasses.dataclass(frozen=True)
 class _Field:
-    """One TOML key: the VehicleParams field it sets, unit factor, allowed range, meaning."""
+    """One TOML key: the VehicleParams field it sets and the file's unit.
+
+    The unit, range and meaning are the field's own (:func:`diffveh.model.vehicle.field_spec`);
+    ``factor`` converts a file value to SI (``SI = file * factor``), ``unit`` names the file's
+    unit where it is not the field's SI unit (rpm, deg/kN).
+    """
 
     key: str
     field: str
-    lo: float
-    hi: float
-    doc: str
-    lo_open: bool = False  # lo excluded
-    hi_open: bool = False  # hi excluded
-    factor: float = 1.0  # internal value = file value * factor
-    array: bool = False
+    factor: float = 1.0
+    unit: str | None = None
+
+    @property
+    def spec(self) -> Spec:
+        return field_spec(self.field)
+
+    @property
+    def doc(self) -> str:
+        return self.spec.doc
+
+    @property
+    def array(self) -> bool:
+        return self.spec.array
 
     def expected(self) -> str:
-        lo = "(" if self.lo_open else "["
-        hi = ")" if self.hi_open else "]"
-        what = "a list of finite numbers" if self.array else "a finite number"
-        return f"{what} in {lo}{self.lo:g}, {self.hi:g}{hi}"
+        return self.spec.expected(self.factor, self.unit)
 
     def ok(self, x: float) -> bool:
-        above = x > self.lo if self.lo_open else x >= self.lo
-        below = x < self.hi if self.hi_open else x <= self.hi
-        return math.isfinite(x) and above and below
+        return self.spec.ok(x, self.factor)
 
 
-def _f(key, field, lo, hi, doc, **kw):
-    return _Field(key=key, field=field, lo=lo, hi=hi, doc=doc, **kw)
+def _f(key, field, **kw):
+    return _Field(key=key, field=field, **kw)
 
 
+#: TOML key -> VehicleParams field (SI units in the key name, engine speeds in rpm).
 FIELDS: tuple[_Field, ...] = (
-    _f("mass_kg", "mass", 0, 1e5, "total vehicle mass", lo_open=True),
-    _f("roll_inertia_kg_m2", "i_xx", 0, 1e6, "roll moment of inertia", lo_open=True),
-    _f("pitch_inertia_kg_m2", "i_yy", 0, 1e6, "pitch moment of inertia", lo_open=True),
-    _f("yaw_inertia_kg_m2", "i_zz", 0, 1e6, "yaw moment of inertia", lo_open=True),
-    _f("cg_to_front_axle_m", "a", 0, 10, "mass centre to front axle", lo_open=True),
-    _f("cg_to_rear_axle_m", "b", 0, 10, "mass centre to rear axle", lo_open=True),
-    _f("track_front_m", "track_front", 0, 5, "front track width", lo_open=True),
-    _f("track_rear_m", "track_rear", 0, 5, "rear track width", lo_open=True),
-    _f("cg_height_m", "h_cg", 0, 5, "mass-centre height", lo_open=True),
-    _f("roll_centre_height_front_m", "h_rc_front", -1, 5, "front roll-centre height"),
-    _f("roll_centre_height_rear_m", "h_rc_rear", -1, 5, "rear roll-centre height"),
-    _f(
-        "spring_rate_front_n_per_m",
-        "k_spring_front",
-        0,
-        1e7,
-        "front corner spring rate",
-        lo_open=True,
-    ),
-    _f(
-        "spring_rate_rear_n_per_m", "k_spring_rear", 0, 1e7, "rear corner spring rate", lo_open=True
-    ),
-    _f("damper_front_n_s_per_m", "c_damper_front", 0, 1e6, "front corner damper"),
-    _f("damper_rear_n_s_per_m", "c_damper_rear", 0, 1e6, "rear corner damper"),
-    _f("arb_front_nm_per_rad", "k_arb_front", 0, 1e7, "front anti-roll bar (axle roll stiffness)"),
-    _f("arb_rear_nm_per_rad", "k_arb_rear", 0, 1e7, "rear anti-roll bar (axle roll stiffness)"),
-    _f("wheel_radius_m", "wheel_radius", 0, 2, "tyre rolling radius", lo_open=True),
-    _f("wheel_inertia_kg_m2", "wheel_inertia", 0, 100, "spin inertia of one wheel", lo_open=True),
-    _f(
-        "engine_speed_rpm",
-        "engine_speeds",
-        0,
-        30000,
-        "engine speeds of the full-load map",
-        factor=_RPM,
-        array=True,
-    ),
-    _f(
-        "engine_full_load_torque_nm",
-        "engine_torques",
-        0,
-        1e5,
-        "full-load engine torque",
-        array=True,
-    ),
-    _f(
-        "engine_min_rpm",
-        "engine_min_speed",
-        0,
-        30000,
-        "engine speed held while the clutch slips",
-        factor=_RPM,
-    ),
-    _f("shift_rpm", "shift_speed", 0, 30000, "up-shift engine speed", factor=_RPM, lo_open=True),
-    _f(
-        "gear_ratios",
-        "gear_ratios",
-        0,
-        100,
-        "gearbox ratios, engine / output speed",
-        array=True,
-        lo_open=True,
-    ),
-    _f("final_drive", "final_drive", 0, 100, "final-drive ratio", lo_open=True),
-    _f(
-        "driveline_efficiency",
-        "driveline_efficiency",
-        0,
-        1,
-        "driveline torque efficiency",
-        lo_open=True,
-    ),
-    _f("drive_front_share", "drive_front_share", 0, 1, "share of drive torque on the front axle"),
-    _f("brake_torque_max_nm", "brake_torque_max", 0, 1e6, "total brake torque at full pedal"),
-    _f("brake_bias_front", "brake_bias_front", 0, 1, "share of brake torque on the front axle"),
-    _f("drag_area_m2", "drag_area", 0, 100, "aerodynamic drag area Cd*A"),
-    _f("air_density_kg_m3", "air_density", 0, 10, "air density"),
-    _f("rolling_resistance", "rolling_resistance", 0, 1, "rolling-resistance coefficient"),
-    _f(
-        "max_steer_rad",
-        "max_steer",
-        0,
-        math.pi / 2,
-        "road-wheel steering range",
-        lo_open=True,
-        hi_open=True,
-    ),
+    _f("mass_kg", "mass"),
+    _f("roll_inertia_kg_m2", "i_xx"),
+    _f("pitch_inertia_kg_m2", "i_yy"),
+    _f("yaw_inertia_kg_m2", "i_zz"),
+    _f("cg_to_front_axle_m", "a"),
+    _f("cg_to_rear_axle_m", "b"),
+    _f("track_front_m", "track_front"),
+    _f("track_rear_m", "track_rear"),
+    _f("cg_height_m", "h_cg"),
+    _f("roll_centre_height_front_m", "h_rc_front"),
+    _f("roll_centre_height_rear_m", "h_rc_rear"),
+    _f("spring_rate_front_n_per_m", "k_spring_front"),
+    _f("spring_rate_rear_n_per_m", "k_spring_rear"),
+    _f("damper_front_n_s_per_m", "c_damper_front"),
+    _f("damper_rear_n_s_per_m", "c_damper_rear"),
+    _f("arb_front_nm_per_rad", "k_arb_front"),
+    _f("arb_rear_nm_per_rad", "k_arb_rear"),
+    _f("wheel_radius_m", "wheel_radius"),
+    _f("wheel_inertia_kg_m2", "wheel_inertia"),
+    _f("engine_speed_rpm", "engine_speeds", factor=_RPM, unit="rpm"),
+    _f("engine_full_load_torque_nm", "engine_torques"),
+    _f("engine_min_rpm", "engine_min_speed", factor=_RPM, unit="rpm"),
+    _f("shift_rpm", "shift_speed", factor=_RPM, unit="rpm"),
+    _f("gear_ratios", "gear_ratios"),
+    _f("final_drive", "final_drive"),
+    _f("driveline_efficiency", "driveline_efficiency"),
+    _f("drive_front_share", "drive_front_share"),
+    _f("brake_torque_max_nm", "brake_torque_max"),
+    _f("brake_bias_front", "brake_bias_front"),
+    _f("drag_area_m2", "drag_area"),
+    _f("air_density_kg_m3", "air_density"),
+    _f("rolling_resistance", "rolling_resistance"),
+    _f("max_steer_rad", "max_steer"),
     # Balance levers (diffveh.model.steering, diffveh.model.wheel; docs/physics.md "Balance
     # levers").
-    _f(
-        "roll_steer_front",
-        "roll_steer_front",
-        -0.3,
-        0.3,
-        "front roll steer, + = understeer [rad/rad]",
-    ),
-    _f(
-        "roll_steer_rear", "roll_steer_rear", -0.3, 0.3, "rear roll steer, + = understeer [rad/rad]"
-    ),
+    _f("roll_steer_front", "roll_steer_front"),
+    _f("roll_steer_rear", "roll_steer_rear"),
     _f(
         "compliance_steer_front_deg_per_kn",
         "compliance_steer_front",
-        -0.5,
-        0.5,
-        "front lateral-force compliance steer, + = understeer",
         factor=_DEG_PER_KN,
+        unit="deg/kN",
     ),
     _f(
         "compliance_steer_rear_deg_per_kn",
         "compliance_steer_rear",
-        -0.5,
-        0.5,
-        "rear lateral-force compliance steer, + = understeer",
         factor=_DEG_PER_KN,
+        unit="deg/kN",
     ),
-    _f(
-        "cornering_scale_front",
-        "cornering_scale_front",
-        0.5,
-        2.0,
-        "front cornering-stiffness scale",
-    ),
-    _f("cornering_scale_rear", "cornering_scale_rear", 0.5, 2.0, "rear cornering-stiffness scale"),
-    _f(
-        "relaxation_length_lateral_m",
-        "relaxation_length_lateral",
-        0.05,
-        3.0,
-        "lateral tyre relaxation length",
-    ),
-    _f(
-        "relaxation_length_longitudinal_m",
-        "relaxation_length_longitudinal",
-        0.05,
-        3.0,
-        "longitudinal tyre relaxation length",
-    ),
-    _f("carcass_damping_s", "carcass_damping", 0.0, 0.02, "tyre carcass damping / stiffness"),
+    _f("cornering_scale_front", "cornering_scale_front"),
+    _f("cornering_scale_rear", "cornering_scale_rear"),
+    _f("relaxation_length_lateral_m", "relaxation_length_lateral"),
+    _f("relaxation_length_longitudinal_m", "relaxation_length_longitudinal"),
+    _f("carcass_damping_s", "carcass_damping"),
 )
 _BY_KEY = {f.key: f for f in FIELDS}
 _TIRE_FIELDS = tuple(f.name for f in dataclasses.fields(tire.TireParams))
@@ -281,7 +203,7 @@ def _params_from_table(table: dict, path) -> VehicleParams:
     tp = params.wheels.tire
     if "tire_set" in table:
         try:
-            tp = tire.load_tire_set(_string(path, "tire_set", table["tire_set"]))
+            tp = tire_sets.load_tire_set(_string(path, "tire_set", table["tire_set"]))
         except ValueError as err:
             raise ValueError(f"{path}: key 'tire_set': {err}") from None
     overrides = {}
@@ -361,7 +283,11 @@ def load_vehicle_toml(path: str | os.PathLike) -> VehicleParams:
             (message names the file, the key and what was expected).
 
     Example:
-        >>> # p = load_vehicle_toml("my_car.toml")
+        >>> import tempfile, pathlib
+        >>> path = pathlib.Path(tempfile.mkdtemp()) / "my_car.toml"
+        >>> _ = path.write_text('preset = "understeer"\\nmass_kg = 1200.0\\n')
+        >>> float(load_vehicle_toml(path).mass)  # the understeer preset, 1200 kg
+        1200.0
     """
     p = Path(path)
     return _params_from_table(read_toml(p, "vehicle parameter file"), p)
@@ -374,8 +300,8 @@ def _fmt(x: float) -> str:
 def _tire_set_of(tp: tire.TireParams) -> tuple[str, dict[str, float]]:
     """Shipped set name that matches best and the coefficients that differ from it."""
     best = None
-    for set_id in tire.tire_set_names():
-        ref = tire.load_tire_set(set_id)
+    for set_id in tire_sets.tire_set_names():
+        ref = tire_sets.load_tire_set(set_id)
         diff = {
             n: float(getattr(tp, n))
             for n in _TIRE_FIELDS
@@ -416,7 +342,13 @@ def save_vehicle_toml(params: VehicleParams, path: str | os.PathLike) -> Path:
         The path actually written.
 
     Example:
-        >>> # written = save_vehicle_toml(default_car(), "out/car.toml")
+        >>> import tempfile, pathlib
+        >>> from diffveh.io.presets import default_car
+        >>> folder = pathlib.Path(tempfile.mkdtemp())
+        >>> save_vehicle_toml(default_car(), folder / "car.toml").name
+        'car.toml'
+        >>> save_vehicle_toml(default_car(), folder / "car.toml").name  # car.toml exists
+        'car-1.toml'
     """
     return write_new_text(path, vehicle_to_toml(params))
 
@@ -429,7 +361,9 @@ def get_vehicle(name_or_toml_path: str | os.PathLike) -> VehicleParams:
         FileNotFoundError: a ``.toml`` path that does not exist.
 
     Example:
-        >>> p = get_vehicle("understeer")
+        >>> from diffveh.model.balance import roll_front_share
+        >>> round(float(roll_front_share(get_vehicle("understeer"))), 2)
+        0.75
     """
     text = str(name_or_toml_path)
     if text.strip().lower() in presets.PRESETS:

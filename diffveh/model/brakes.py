@@ -1,4 +1,4 @@
-"""Brakes: total brake torque at full pedal and its front/rear bias (SPEC sections 3, 6).
+"""Brakes: total brake torque at full pedal and its front/rear bias (docs/physics.md sec. 5).
 
 Pedal ``b`` in [0, 1] gives the total torque ``b * brake_torque_max``, split front / rear by
 ``brake_bias_front`` and equally left / right. Brake torques are magnitudes; the vehicle
@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from diffveh.model.suspension import per_wheel
+from diffveh.numerics.fields import param
 
 __all__ = ["BrakeParams", "brake_torques"]
 
@@ -27,8 +28,8 @@ class BrakeParams:
         brake_bias_front: () [-] share of the brake torque on the front axle.
     """
 
-    brake_torque_max: float
-    brake_bias_front: float
+    brake_torque_max: float = param("N m", 0.0, 1000000.0, "total brake torque at full pedal")
+    brake_bias_front: float = param("-", 0.0, 1.0, "share of brake torque on the front axle")
 
 
 def brake_torques(params: BrakeParams, brake):
@@ -39,7 +40,8 @@ def brake_torques(params: BrakeParams, brake):
 
     Example:
         >>> from diffveh.io.presets import default_car
-        >>> tau = brake_torques(default_car().brakes, 1.0)  # sums to brake_torque_max
+        >>> [float(t) for t in brake_torques(default_car().brakes, 1.0)]  # sum: 5000 N m
+        [1925.0, 1925.0, 575.0, 575.0]
     """
     bias = per_wheel(params.brake_bias_front, 1.0 - params.brake_bias_front)
     return jnp.clip(brake, 0.0, 1.0) * params.brake_torque_max * 0.5 * bias

@@ -1,4 +1,5 @@
-"""Powertrain and brakes: engine map, gears, drive and brake torque per wheel (SPEC sections 3, 6).
+"""Powertrain and brakes: engine map, gears, drive and brake torque per wheel
+(docs/physics.md sec. 5).
 
 * Engine: full-load torque map ``T(omega_e)``, interpolated by a shape-preserving C1 cubic
   (monotone piecewise cubic Hermite, Fritsch-Carlson / PCHIP slopes, :func:`pchip_slopes`):
@@ -18,13 +19,13 @@
 * Gearbox: ``gear_ratios`` are engine speed / gearbox output speed (> 1 in low gears),
   ``final_drive`` is gearbox output / wheel speed, ``driveline_efficiency`` the torque
   efficiency. Wheel torque ``= T_e * ratio * final * eff``.
-* Gear choice by speed (SPEC section 6): the first gear whose top speed (``shift_speed`` engine
-  speed, no wheel slip) exceeds the current speed. For gradients :func:`smooth_gear_weights`
-  gives softmax weights over the gears instead of the hard index.
+* Gear choice by speed (docs/physics.md sec. 5): the first gear whose top speed
+  (``shift_speed`` engine speed, no wheel slip) exceeds the current speed. For gradients
+  :func:`smooth_gear_weights` gives softmax weights over the gears instead of the hard index.
 * Drive torque is split between the axles by ``drive_front_share`` and equally between the
   wheels of an axle (open differential, no torque vectoring).
 * Brakes are their own subsystem (:mod:`diffveh.model.brakes`); the one-pedal split into throttle
-  and brake is :func:`diffveh.model.vehicle.pedal_torques` (with :func:`pedal_ramp` when smooth).
+  and brake is :func:`diffveh.model.pedals.pedal_torques` (with :func:`pedal_ramp` when smooth).
 
 Why smooth: with the piecewise-linear map, the hard rev cut and a 1e-3-wide pedal split the
 lap is only piecewise smooth in the parameters (a jump of the lower gear's softmax-weighted
@@ -43,6 +44,7 @@ import jax
 import jax.numpy as jnp
 
 from diffveh.model.suspension import per_wheel
+from diffveh.numerics.fields import param
 from diffveh.numerics.safe import smooth_relu
 
 __all__ = [
@@ -91,14 +93,22 @@ class PowertrainParams:
         drive_front_share: () [-] share of the drive torque to the front axle (0 = RWD).
     """
 
-    engine_speeds: jax.Array
-    engine_torques: jax.Array
-    engine_min_speed: float
-    shift_speed: float
-    gear_ratios: jax.Array
-    final_drive: float
-    driveline_efficiency: float
-    drive_front_share: float
+    engine_speeds: jax.Array = param(
+        "rad/s", 0.0, 30000.0 * RPM_TO_RAD_S, "engine speeds of the full-load map", array=True
+    )
+    engine_torques: jax.Array = param("N m", 0.0, 100000.0, "full-load engine torque", array=True)
+    engine_min_speed: float = param(
+        "rad/s", 0.0, 30000.0 * RPM_TO_RAD_S, "engine speed held while the clutch slips"
+    )
+    shift_speed: float = param(
+        "rad/s", 0.0, 30000.0 * RPM_TO_RAD_S, "up-shift engine speed", lo_open=True
+    )
+    gear_ratios: jax.Array = param(
+        "-", 0.0, 100.0, "gearbox ratios, engine / output speed", lo_open=True, array=True
+    )
+    final_drive: float = param("-", 0.0, 100.0, "final-drive ratio", lo_open=True)
+    driveline_efficiency: float = param("-", 0.0, 1.0, "driveline torque efficiency", lo_open=True)
+    drive_front_share: float = param("-", 0.0, 1.0, "share of drive torque on the front axle")
 
 
 def smoothstep(z):
@@ -238,7 +248,7 @@ def pedal_ramp(x, width):
 
     Exactly ``x`` from ``x = width`` on, exactly 0 for ``x <= 0``, and C1 in between (the
     actuator's free travel: the torque builds up over the first ``width`` of pedal travel).
-    Used by :func:`diffveh.model.vehicle.pedal_torques` for the throttle (``x = t``) and the brake
+    Used by :func:`diffveh.model.pedals.pedal_torques` for the throttle (``x = t``) and the brake
     (``x = -t``): they are never both applied.
     """
     x = jnp.asarray(x)
@@ -364,6 +374,8 @@ def drive_torques(
         >>> from diffveh.io.presets import default_car
         >>> p = default_car()
         >>> tau = drive_torques(p.powertrain, 0.344, 1.0, jnp.full(4, 20.0 / 0.344), 20.0)
+        >>> [round(float(t)) for t in tau]  # full throttle at 20 m/s: rear-wheel drive
+        [0, 0, 1432, 1432]
     """
     per_gear = wheel_torque_per_gear(params, omega_wheels)
     if gear is not None:

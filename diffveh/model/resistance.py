@@ -1,4 +1,4 @@
-"""Driving resistances: aerodynamic drag and rolling resistance (SPEC section 3).
+"""Driving resistances: aerodynamic drag and rolling resistance (docs/physics.md sec. 3).
 
 ``F_drag = 0.5 rho C_d A u |u|`` and ``F_roll = c_rr sum(Fz) sign(u)``, with smooth |u| and
 sign(u) of width ``speed_eps`` so that both stay differentiable through u = 0. Both act at
@@ -12,6 +12,7 @@ import dataclasses
 
 import jax
 
+from diffveh.numerics.fields import param
 from diffveh.numerics.safe import smooth_abs, smooth_sign
 
 __all__ = ["ResistanceParams", "level_road_resistance", "resistance_forces"]
@@ -28,9 +29,9 @@ class ResistanceParams:
         rolling_resistance: () [-] rolling-resistance coefficient c_rr (may be 0).
     """
 
-    drag_area: float
-    air_density: float
-    rolling_resistance: float
+    drag_area: float = param("m^2", 0.0, 100.0, "aerodynamic drag area Cd*A")
+    air_density: float = param("kg/m^3", 0.0, 10.0, "air density")
+    rolling_resistance: float = param("-", 0.0, 1.0, "rolling-resistance coefficient")
 
 
 def resistance_forces(params: ResistanceParams, u, sum_fz, speed_eps):
@@ -47,7 +48,9 @@ def resistance_forces(params: ResistanceParams, u, sum_fz, speed_eps):
 
     Example:
         >>> p = ResistanceParams(drag_area=0.63, air_density=1.2, rolling_resistance=0.01)
-        >>> drag, rolling = resistance_forces(p, 30.0, 10725.0, 0.5)  # ~340 N, ~107 N
+        >>> drag, rolling = resistance_forces(p, 30.0, 10725.0, 0.5)
+        >>> round(float(drag), 1), round(float(rolling), 1)
+        (340.2, 107.2)
     """
     drag = 0.5 * params.air_density * params.drag_area * u * smooth_abs(u, speed_eps)
     rolling = params.rolling_resistance * sum_fz * smooth_sign(u, speed_eps)

@@ -26,10 +26,16 @@ Both wheels of an axle get the same angle (parallel steer, no Ackermann).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 
+from diffveh.numerics.fields import param
+
 __all__ = ["SteeringParams", "road_wheel_angles"]
+
+
+_DEG_PER_KN = math.pi / 180.0 / 1000.0  # deg/kN -> rad/N
 
 
 @jax.tree_util.register_dataclass
@@ -49,11 +55,23 @@ class SteeringParams:
             rear axle lateral force (positive = compliance understeer).
     """
 
-    max_steer: float
-    roll_steer_front: float
-    roll_steer_rear: float
-    compliance_steer_front: float
-    compliance_steer_rear: float
+    max_steer: float = param(
+        "rad", 0.0, math.pi / 2, "road-wheel steering range", lo_open=True, hi_open=True
+    )
+    roll_steer_front: float = param("-", -0.3, 0.3, "front roll steer, + = understeer")
+    roll_steer_rear: float = param("-", -0.3, 0.3, "rear roll steer, + = understeer")
+    compliance_steer_front: float = param(
+        "rad/N",
+        -0.5 * _DEG_PER_KN,
+        0.5 * _DEG_PER_KN,
+        "front lateral-force compliance steer, + = understeer",
+    )
+    compliance_steer_rear: float = param(
+        "rad/N",
+        -0.5 * _DEG_PER_KN,
+        0.5 * _DEG_PER_KN,
+        "rear lateral-force compliance steer, + = understeer",
+    )
 
 
 def road_wheel_angles(params: SteeringParams, steer, phi, fy_front_axle, fy_rear_axle):

@@ -1,5 +1,5 @@
 """Lumped suspension: corner deflections, spring/damper/anti-roll-bar forces, jacking forces and
-the normal-load fixed point (SPEC section 3; thesis eqs. 2.22-2.27).
+the normal-load fixed point (docs/physics.md sec. 4; thesis eqs. 2.22-2.27).
 
 Conventions (ISO 8855, z up): wheel order FL, FR, RL, RR; corner positions relative to the mass
 centre ``x_i = (a, a, -b, -b)``, ``y_i = (t_f/2, -t_f/2, t_r/2, -t_r/2)``. Heave ``z`` is the
@@ -23,9 +23,9 @@ The deflection *rate* uses the Euler-angle rates (d phi/dt, d theta/dt), the exa
 derivative of ``dz_i``, rather than the body rates (p, q) of thesis 2.25: in a steady turn with
 roll the body pitch rate is ``q = r sin(phi)`` although nothing pitches, and 2.25 would damp it.
 
-Jacking (SPEC section 3): the linkage carries a lateral tyre force ``Y_i`` (body frame, y left)
-to the roll centre at height ``h_rc`` on the axle centreline, so it also carries the vertical
-component ``F_jack_i = -Y_i h_rc / y_i``: ``-Y h_rc/(t/2)`` at a left wheel and
+Jacking (docs/physics.md sec. 4): the linkage carries a lateral tyre force ``Y_i`` (body frame,
+y left) to the roll centre at height ``h_rc`` on the axle centreline, so it also carries the
+vertical component ``F_jack_i = -Y_i h_rc / y_i``: ``-Y h_rc/(t/2)`` at a left wheel and
 ``+Y h_rc/(t/2)`` at a right wheel. In a left turn (Y > 0 at all wheels) the outer right
 wheels lift the body and the inner left ones pull it down; the sum lifts the body when the
 outer tyres carry more lateral force. The jacking force acts through the roll centre, so it has
@@ -47,6 +47,7 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 
+from diffveh.numerics.fields import param
 from diffveh.numerics.safe import smooth_relu
 
 __all__ = [
@@ -104,16 +105,20 @@ class SuspensionParams:
         k_arb_rear: () [N m/rad] rear anti-roll bar as axle roll stiffness (>= 0).
     """
 
-    track_front: float
-    track_rear: float
-    h_rc_front: float
-    h_rc_rear: float
-    k_spring_front: float
-    k_spring_rear: float
-    c_damper_front: float
-    c_damper_rear: float
-    k_arb_front: float
-    k_arb_rear: float
+    track_front: float = param("m", 0.0, 5.0, "front track width", lo_open=True)
+    track_rear: float = param("m", 0.0, 5.0, "rear track width", lo_open=True)
+    h_rc_front: float = param("m", -1.0, 5.0, "front roll-centre height")
+    h_rc_rear: float = param("m", -1.0, 5.0, "rear roll-centre height")
+    k_spring_front: float = param("N/m", 0.0, 10000000.0, "front corner spring rate", lo_open=True)
+    k_spring_rear: float = param("N/m", 0.0, 10000000.0, "rear corner spring rate", lo_open=True)
+    c_damper_front: float = param("N s/m", 0.0, 1000000.0, "front corner damper")
+    c_damper_rear: float = param("N s/m", 0.0, 1000000.0, "rear corner damper")
+    k_arb_front: float = param(
+        "N m/rad", 0.0, 10000000.0, "front anti-roll bar (axle roll stiffness)"
+    )
+    k_arb_rear: float = param(
+        "N m/rad", 0.0, 10000000.0, "rear anti-roll bar (axle roll stiffness)"
+    )
 
 
 @jax.tree_util.register_dataclass
@@ -152,7 +157,8 @@ def static_corner_loads(mass, a, b):
         (4,) [N] loads FL, FR, RL, RR; they sum to ``m g``.
 
     Example:
-        >>> w = static_corner_loads(1093.3, 1.156, 1.423)  # about (2957, 2957, 2403, 2403) N
+        >>> [round(float(w)) for w in static_corner_loads(1093.3, 1.156, 1.423)]
+        [2959, 2959, 2404, 2404]
     """
     wheelbase = a + b
     return 0.5 * mass * GRAVITY_MPS2 / wheelbase * per_wheel(b, a)
@@ -238,10 +244,16 @@ def jacking_forces(geom: CornerGeometry, lateral_force_body):
     """Vertical linkage (jacking) force on the body at each corner [N], up positive.
 
     ``F_jack_i = -Y_i h_rc / y_i``: ``-Y h_rc / (t/2)`` at a left wheel, ``+Y h_rc / (t/2)`` at
-    a right wheel (SPEC section 3), with ``Y_i`` the lateral tyre force in the body frame.
+    a right wheel (docs/physics.md sec. 4), with ``Y_i`` the lateral tyre force in the body frame.
 
     Example:
-        >>> # left turn, Y > 0 everywhere: right (outer) wheels lift, left wheels pull down
+        >>> import jax.numpy as jnp
+        >>> from diffveh.io.presets import default_car
+        >>> p = default_car()
+        >>> geom = corner_geometry(p.suspension, p.mass, p.a, p.b)
+        >>> # left turn, Y = 1 kN at every wheel: right (outer) wheels lift, left ones pull down
+        >>> [round(float(f)) for f in jacking_forces(geom, jnp.full(4, 1000.0))]
+        [-115, 115, -176, 176]
     """
     return -lateral_force_body * geom.h_rc / geom.y
 
@@ -260,7 +272,7 @@ def solve_normal_loads(
     aux_init=None,
     f_jack_init=None,
 ):
-    """Normal-load / lateral-force fixed point with jacking (SPEC section 3).
+    """Normal-load / lateral-force fixed point with jacking (docs/physics.md sec. 4).
 
     Starting from zero jacking force (or ``f_jack_init``, e.g. the previous time step's
     solution: a warm start), ``n_iter`` passes of::
@@ -268,8 +280,9 @@ def solve_normal_loads(
         Fz = smooth_relu(F_susp + F_jack);  Y = lateral_force_fn(Fz);  F_jack = -Y h_rc / y
 
     in a rolled ``lax.fori_loop`` with static bounds (differentiated through every pass; never
-    unrolled in Python, SPEC section 10). The map contracts by about ``mu h_rc / (t/2)``
-    (~0.15 for a passenger car) per pass, so the default 10 passes converge to ~1e-8.
+    unrolled in Python: docs/performance.md, "The XLA CPU flag and rolled loops"). The map
+    contracts by about ``mu h_rc / (t/2)`` (~0.15 for a passenger car) per pass, so the
+    default 10 passes converge to ~1e-8.
 
     Args:
         geom: corner geometry.

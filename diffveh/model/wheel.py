@@ -34,6 +34,7 @@ import jax
 
 from diffveh.model import tire
 from diffveh.model.suspension import per_wheel
+from diffveh.numerics.fields import param
 
 __all__ = ["WheelParams", "axle_tire", "relaxed_slip_rates"]
 
@@ -55,13 +56,15 @@ class WheelParams:
     """
 
     tire: tire.TireParams
-    cornering_scale_front: float
-    cornering_scale_rear: float
-    wheel_radius: float
-    wheel_inertia: float
-    relaxation_length_lateral: float
-    relaxation_length_longitudinal: float
-    carcass_damping: float
+    cornering_scale_front: float = param("-", 0.5, 2.0, "front cornering-stiffness scale")
+    cornering_scale_rear: float = param("-", 0.5, 2.0, "rear cornering-stiffness scale")
+    wheel_radius: float = param("m", 0.0, 2.0, "tyre rolling radius", lo_open=True)
+    wheel_inertia: float = param("kg m^2", 0.0, 100.0, "spin inertia of one wheel", lo_open=True)
+    relaxation_length_lateral: float = param("m", 0.05, 3.0, "lateral tyre relaxation length")
+    relaxation_length_longitudinal: float = param(
+        "m", 0.05, 3.0, "longitudinal tyre relaxation length"
+    )
+    carcass_damping: float = param("s", 0.0, 0.02, "tyre carcass damping / stiffness")
 
 
 def axle_tire(params: WheelParams) -> tire.TireParams:
@@ -74,6 +77,8 @@ def axle_tire(params: WheelParams) -> tire.TireParams:
     Example:
         >>> from diffveh.io.presets import default_car
         >>> tp = axle_tire(default_car().wheels)
+        >>> [round(float(a3), 1) for a3 in tp.a3]  # rear cornering scale 1.1
+        [1632.0, 1632.0, 1795.2, 1795.2]
     """
     scale = per_wheel(params.cornering_scale_front, params.cornering_scale_rear)
     return dataclasses.replace(params.tire, a3=params.tire.a3 * scale)

@@ -6,7 +6,7 @@ Names (docs/optimisation.md) and bounds:
 name                  bounds                                            moves
 ====================  ================================================  ==============
 ``roll_front_share``  the car's achievable range (non-negative bars,    anti-roll bars
-                      ``vehicle.achievable_roll_share_range``)
+                      ``balance.achievable_roll_share_range``)
                       intersected with [0.25, 0.85]
 ``xi``                [0.2, 3.0] (``driver.BOUNDS``)                    driver gain
 ``omega``             [0.1, 5.0] rad/s (``driver.BOUNDS``)              driver gain
@@ -38,49 +38,54 @@ import jax
 
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
-from diffveh.model import vehicle
+from diffveh.model import balance, vehicle
+from diffveh.numerics.fields import specs
+
+
+def _has_spec(name: str) -> bool:
+    try:
+        vehicle.field_spec(name)
+    except KeyError:
+        return False
+    return True
+
 
 #: The parameters the optimiser can move, in their canonical order.
 NAMES = ("roll_front_share", "xi", "omega", "kp", "a_lat_max", "a_brake_max", "a_drive_max")
 #: Outer box of the front roll-stiffness share (intersected with the car's achievable range).
 ROLL_SHARE_BOX = (0.25, 0.85)
-#: Realistic boxes of the speed-profile limits (inside ``speed_profile.BOUNDS``).
-LIMIT_BOUNDS = {"a_lat_max": (4.0, 10.0), "a_brake_max": (3.0, 10.0), "a_drive_max": (1.0, 5.0)}
 DRIVER_NAMES = ("xi", "omega", "kp")
 #: Sweep/optimiser names of the internal-model multipliers: ``multiplier_mass``, ...
 MULTIPLIER_PREFIX = "multiplier_"
 LIMIT_NAMES = ("a_lat_max", "a_brake_max", "a_drive_max")
 
-#: Units of every name, for labels and messages.
+#: Realistic boxes of the speed-profile limits: their fields' search boxes (inside
+#: ``speed_profile.BOUNDS``; :mod:`diffveh.numerics.fields`).
+LIMIT_BOUNDS = {n: specs(sp.SpeedProfileParams)[n].search for n in LIMIT_NAMES}
+
+#: Units of every name, for labels and messages (the fields' own, :mod:`diffveh.numerics.fields`).
 UNITS = {
     "roll_front_share": "-",
-    "xi": "-",
-    "omega": "rad/s",
-    "kp": "rad m",
-    "a_lat_max": "m/s^2",
-    "a_brake_max": "m/s^2",
-    "a_drive_max": "m/s^2",
-    "v_max": "m/s",
-    "speed_gain": "s^3/m^3",
-    "preview_base": "m",
-    "preview_time": "s",
+    "weight_front_share": "-",
+    **{n: vehicle.field_spec(n).unit for n in vehicle.field_names() if _has_spec(n)},
+    **{n: s.unit for n, s in specs(drv.DriverParams).items()},
+    **{n: s.unit for n, s in specs(sp.SpeedProfileParams).items()},
 }
 
 
 def _vehicle_field_ranges() -> dict[str, tuple[float, float]]:
-    """Scalar vehicle fields with a documented range in :data:`diffveh.io.params_io.FIELDS`."""
-    from diffveh.io import params_io
-
+    """Scalar vehicle fields and their ranges (:func:`diffveh.model.vehicle.field_spec`)."""
     out = {}
-    for f in params_io.FIELDS:
-        if f.array or not f.field or "." in f.field:
-            continue
-        if f.field in {"k_arb_front", "k_arb_rear"}:
+    for name in vehicle.field_names():
+        if name in {"k_arb_front", "k_arb_rear"}:
             continue  # use roll_front_share, which keeps the total roll stiffness
-        lo = f.lo if not f.lo_open else math.nextafter(f.lo, math.inf)
-        hi = f.hi if not f.hi_open else math.nextafter(f.hi, -math.inf)
-        out[f.field] = (lo * f.factor, hi * f.factor)  # SI, as the field holds it
-    out["weight_front_share"] = vehicle.WEIGHT_SHARE_RANGE
+        try:
+            spec = vehicle.field_spec(name)
+        except KeyError:
+            continue  # no documented range (the tyre coefficients): not sweepable by name
+        if not spec.array:
+            out[name] = spec.closed
+    out["weight_front_share"] = balance.WEIGHT_SHARE_RANGE
     return out
 
 
@@ -117,7 +122,7 @@ def bounds(car: vehicle.VehicleParams | None = None) -> dict[str, tuple[float, f
     """
     lo, hi = ROLL_SHARE_BOX
     if car is not None:
-        a_lo, a_hi = vehicle.achievable_roll_share_range(car)
+        a_lo, a_hi = balance.achievable_roll_share_range(car)
         lo, hi = max(lo, a_lo), min(hi, a_hi)
         if not lo < hi:
             raise ValueError(
@@ -189,9 +194,9 @@ def current_values(
     out = {}
     for n in names:
         if n == "roll_front_share":
-            out[n] = float(vehicle.roll_front_share(car))
+            out[n] = float(balance.roll_front_share(car))
         elif n == "weight_front_share":
-            out[n] = float(vehicle.weight_front_share(car))
+            out[n] = float(balance.weight_front_share(car))
         elif multiplier_key(n) is not None:
             out[n] = float(getattr(driver.multipliers, multiplier_key(n)))
         elif hasattr(driver, n) and n not in ("multipliers", "law"):
@@ -216,7 +221,7 @@ def apply(
     """Set parameter values on a car, driver and limits (differentiable, vmappable).
 
     Vehicle fields are set first; the roll share then sets the anti-roll bars keeping the
-    (possibly changed) total roll stiffness (:func:`diffveh.model.vehicle.with_roll_front_share`).
+    (possibly changed) total roll stiffness (:func:`diffveh.model.balance.with_roll_front_share`).
     The driver's internal model is built from whatever car it drives (its multipliers are
     relative), so a driver keeps "knowing" a changed car as well as the base one.
 
@@ -245,9 +250,9 @@ def apply(
             raise ValueError(f"unknown parameter {name!r}; expected one of {', '.join(NAMES)}")
     new_car = vehicle.replace_fields(car, **car_updates) if car_updates else car
     if "weight_front_share" in values:
-        new_car = vehicle.with_weight_front_share(new_car, values["weight_front_share"])
+        new_car = balance.with_weight_front_share(new_car, values["weight_front_share"])
     if "roll_front_share" in values:
-        new_car = vehicle.with_roll_front_share(new_car, values["roll_front_share"])
+        new_car = balance.with_roll_front_share(new_car, values["roll_front_share"])
     if skill is not None:
         mult_updates.setdefault("mass", skill)
     if mult_updates:
