@@ -22,8 +22,13 @@ The objective is :func:`diffveh.sim.costs.objective` (lap time + 10 s/m RMS offs
 track-limit penalty), the same as ``diffveh optimise``. A lap that leaves the track, spins or
 does not finish is not *valid*; the best point of an optimisation is its lowest-cost valid one.
 
-Example:
+Example (a whole study, minutes of laps, so not run as a doctest):
     >>> study = run_study("windsor_f463", steps=2, robust_steps=2, grid=3)  # doctest: +SKIP
+
+The parameters of the study: the levers a setup shares, the gains each profile chooses, and
+what a profile is and does not choose:
+    >>> len(NAMES) == len(LEVERS) + len(GAINS) + len(FIXED), FIXED[0]
+    (True, 'reaction_delay_s')
 
 The base car is the ``understeer`` preset: every profile completes the thesis course on it
 (the novice spins the ``default`` and ``oversteer`` presets, docs/driver.md), and an
@@ -40,10 +45,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+from tqdm import tqdm
 
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.io import presets, track_io
+from optimise.adam import forward_value_and_grad, zero_non_finite
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import Space, current_values
 
@@ -74,22 +81,35 @@ def _valid(aux) -> np.ndarray:
     return a["completed"] & ~a["off_track"] & ~a["spun"] & ~a["non_finite"]
 
 
-def _adam_loop(evaluate, z, steps, lr, lr_final, record):
-    """optax Adam with a half-cosine learning rate from ``lr`` to ``lr_final``: ``steps``
-    updates of ``z``; ``evaluate(z) -> (cost, aux, grad)``; ``record(k, z, cost, aux,
-    seconds)`` sees every evaluated point, the last one included. Non-finite gradient entries
-    (a lap that went non-finite) are zeroed rather than poisoning the optimiser state."""
-    opt = optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), lr_final / lr))
+def _adam_loop(evaluate, z, steps, lr, lr_final, record, progress=True, desc=""):
+    """optax Adam with a half-cosine learning rate from ``lr`` to ``lr_final``
+    (``optax.cosine_decay_schedule`` over the ``steps`` updates), after the finite-gradient
+    guard :func:`optimise.adam.zero_non_finite` (a lap that went non-finite has its gradient
+    entries zeroed rather than poisoning the optimiser state): ``steps`` updates of ``z``;
+    ``evaluate(z) -> (cost, aux, grad)``; ``record(k, z, cost, aux) -> text`` sees every
+    evaluated point, the last one included, and returns the progress bar's text (a tqdm bar
+    on stderr, ``desc`` its description, shown if ``progress``)."""
+    opt = optax.chain(
+        zero_non_finite(),
+        optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), lr_final / lr)),
+    )
     state = opt.init(z)
-    for k in range(steps + 1):
-        t0 = time.perf_counter()
-        c, aux, g = jax.block_until_ready(evaluate(z))
-        record(k, z, c, aux, time.perf_counter() - t0)
-        if k == steps:
-            break
-        g = jnp.where(jnp.isfinite(g), g, 0.0)
-        updates, state = opt.update(g, state, z)
-        z = optax.apply_updates(z, updates)
+    with tqdm(
+        total=steps + 1,
+        desc=desc or None,
+        unit="lap",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    ) as bar:
+        for k in range(steps + 1):
+            c, aux, g = jax.block_until_ready(evaluate(z))
+            bar.set_postfix_str(record(k, z, c, aux), refresh=False)
+            bar.update(1)
+            if k == steps:
+                break
+            updates, state = opt.update(g, state, z)
+            z = optax.apply_updates(z, updates)
 
 
 class Study:
@@ -114,24 +134,28 @@ class Study:
         def loss(x):
             return self.problem.loss(x, car, self.base_driver, limits)
 
-        def per_profile(z, fixed):
-            def f(zz):
-                c, aux = loss(jnp.concatenate([self.moving.from_unconstrained(zz), fixed]))
-                return c, (c, aux)
+        # forward mode in the unconstrained z: the sigmoid map inside the differentiated
+        # function (optimise.adam.forward_value_and_grad)
+        def profile_loss(z, fixed):
+            return loss(jnp.concatenate([self.moving.from_unconstrained(z), fixed]))
 
-            g, (c, aux) = jax.jacfwd(f, has_aux=True)(z)
+        def robust_loss(zl, gains, fixed):
+            lev = self.levers.from_unconstrained(zl)
+            xs = jnp.concatenate(
+                [jnp.broadcast_to(lev, (gains.shape[0], lev.shape[0])), gains, fixed], axis=1
+            )
+            c, aux = jax.vmap(loss)(xs)
+            return jnp.mean(c), (c, aux)
+
+        profile_vg = forward_value_and_grad(profile_loss)
+        robust_vg = forward_value_and_grad(robust_loss)
+
+        def per_profile(z, fixed):
+            (c, aux), g = profile_vg(z, fixed)
             return c, aux, g
 
         def robust(zl, gains, fixed):
-            def f(zz):
-                lev = self.levers.from_unconstrained(zz)
-                xs = jnp.concatenate(
-                    [jnp.broadcast_to(lev, (gains.shape[0], lev.shape[0])), gains, fixed], axis=1
-                )
-                c, aux = jax.vmap(loss)(xs)
-                return jnp.mean(c), (c, aux)
-
-            g, (c, aux) = jax.jacfwd(f, has_aux=True)(zl)
+            (_, (c, aux)), g = robust_vg(zl, gains, fixed)
             return c, aux, g
 
         self.per_profile = jax.jit(jax.vmap(per_profile))
@@ -140,14 +164,15 @@ class Study:
 
     # ------------------------------------------------------------------ optimisations
     def optimise_profiles(self, steps, lr=0.1, lr_final=0.02, progress=True):
-        """Adam per profile (one batch); returns per-profile history and best points."""
+        """Adam per profile (one batch); returns per-profile history and best points
+        (``progress``: a tqdm bar on stderr, one tick per evaluated batch)."""
         n_move = self.moving.size
         z0 = jnp.asarray(np.stack([self.moving.to_unconstrained(x[:n_move]) for x in self.x0]))
         fixed = jnp.asarray(self.fixed)
         history = [[] for _ in self.profiles]
         best = [None for _ in self.profiles]
 
-        def record(k, z, c, aux, seconds):
+        def record(k, z, c, aux):
             x_move = np.asarray(jax.vmap(self.moving.from_unconstrained)(z))
             ok = _valid(aux)
             for i in range(len(self.profiles)):
@@ -163,16 +188,20 @@ class Study:
                 if ok[i] and math.isfinite(entry["cost"]):
                     if best[i] is None or entry["cost"] < best[i]["cost"]:
                         best[i] = entry
-            _say(
-                f"profiles step {k}/{steps} ({seconds:.1f} s): cost "
-                + ", ".join(
-                    f"{p} {float(c[i]):.3f}{'' if ok[i] else '*'}"
-                    for i, p in enumerate(self.profiles)
-                ),
-                progress,
+            return "cost " + ", ".join(
+                f"{p} {float(c[i]):.3f}{'' if ok[i] else '*'}" for i, p in enumerate(self.profiles)
             )
 
-        _adam_loop(lambda z: self.per_profile(z, fixed), z0, steps, lr, lr_final, record)
+        _adam_loop(
+            lambda z: self.per_profile(z, fixed),
+            z0,
+            steps,
+            lr,
+            lr_final,
+            record,
+            progress,
+            "profiles",
+        )
         return history, best
 
     def optimise_robust(self, gains, steps, lr=0.1, lr_final=0.02, progress=True):
@@ -182,7 +211,7 @@ class Study:
         fixed = jnp.asarray(self.fixed)
         history, best = [], []
 
-        def record(k, z, c, aux, seconds):
+        def record(k, z, c, aux):
             ok = _valid(aux)
             entry = {
                 "step": k,
@@ -194,13 +223,21 @@ class Study:
             history.append(entry)
             if entry["valid"] and (not best or entry["mean_cost"] < best[0]["mean_cost"]):
                 best[:] = [entry]
-            _say(
-                f"robust step {k}/{steps} ({seconds:.1f} s): mean cost "
-                f"{entry['mean_cost']:.3f}{'' if entry['valid'] else ' (a lap not valid)'}",
-                progress,
+            return (
+                f"mean cost {entry['mean_cost']:.3f}"
+                f"{'' if entry['valid'] else ' (a lap not valid)'}"
             )
 
-        _adam_loop(lambda z: self.robust(z, gains, fixed), z0, steps, lr, lr_final, record)
+        _adam_loop(
+            lambda z: self.robust(z, gains, fixed),
+            z0,
+            steps,
+            lr,
+            lr_final,
+            record,
+            progress,
+            "robust",
+        )
         return history, (best[0] if best else None)
 
     # ------------------------------------------------------------------ checks
@@ -254,7 +291,7 @@ def run_study(
         robust_steps: Adam steps of the robust setup.
         grid: roll shares of the brute-force check.
         lr, lr_final: learning rate (logit units), falling by a half cosine.
-        progress: messages on stderr.
+        progress: messages and tqdm progress bars on stderr.
         track: a processed track instead of loading ``track_name`` (tests).
         config: lap settings (default :data:`STUDY_CONFIG`).
     """

@@ -11,10 +11,12 @@ driver skill:
   objective of :func:`diffveh.sim.costs.objective` and a dict of scalar lap figures;
 * :meth:`LapProblem.value_and_grad` ``(mode)``: reverse mode (``jax.value_and_grad``; with the
   per-step ``jax.checkpoint`` of the config its memory stays below 1 GB on a 2.5 km lap) or
-  forward mode (``jax.jacfwd``, all tangents in one pass).
+  forward mode (``jax.jacfwd``, all tangents in one pass), both through
+  :func:`optimise.adam.make_value_and_grad`.
 
 The number of steps is chosen once, at the slowest speed-profile limits of the box (the lower
-bound of every limit the space moves), so the same compiled lap serves the whole box.
+bound of every limit the space moves, :func:`diffveh.sim.batch.slowest_limits`), so the same
+compiled lap serves the whole box. See docs/optimisation.md.
 """
 
 from __future__ import annotations
@@ -23,16 +25,19 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track
 from diffveh.model import envelope, vehicle
 from diffveh.sim import costs, simulate
+from diffveh.sim.batch import slowest_limits
 from optimise import space as sp_space
+from optimise.adam import GRAD_MODES, make_value_and_grad
 from optimise.space import Space
 
-#: Lap settings for gradients: semi-implicit Euler at 2 ms, the smooth (softmax) gear choice,
+#: Lap settings for gradients: explicit Euler at 2 ms, the smooth (softmax) gear choice,
 #: a checkpoint per step (reverse mode stores one carry per step), coarse records.
 GRAD_CONFIG = simulate.SimConfig(
     dt=2e-3, method="euler", smooth_gear=True, checkpoint=True, record_every=50
@@ -54,15 +59,18 @@ SUMMARY_FIELDS = (
     "max_excess_offset",
 )
 
-GRAD_MODES = ("reverse", "forward")
+__all__ = [
+    "DEFAULT_WEIGHTS",
+    "GRAD_CONFIG",
+    "GRAD_MODES",
+    "SUMMARY_FIELDS",
+    "LapProblem",
+    "default_driver",
+    "summary_of",
+]
+
 #: The default objective weights (:class:`diffveh.sim.costs.CostWeights`).
 DEFAULT_WEIGHTS = costs.CostWeights()
-
-
-def slowest_limits(limits: sp.SpeedProfileParams, names, bounds: dict) -> sp.SpeedProfileParams:
-    """``limits`` with every speed-profile limit in ``names`` at the lower end of its box."""
-    upd = {n: float(bounds[n][0]) for n in names if n in sp.BOUNDS}
-    return dataclasses.replace(limits, **upd) if upd else limits
 
 
 def summary_of(res: simulate.LapResult, weights: costs.CostWeights) -> tuple:
@@ -110,7 +118,9 @@ class LapProblem:
     ) -> LapProblem:
         """The problem of moving ``names`` within their documented bounds for ``car``.
 
-        ``n_steps`` defaults to :func:`diffveh.sim.simulate.n_steps_for` at :func:`slowest_limits`.
+        ``n_steps`` defaults to :func:`diffveh.sim.simulate.n_steps_for` at
+        :func:`diffveh.sim.batch.slowest_limits` of the box (every moved limit at its lower
+        bound).
         With ``envelope_config`` every lap drives on the QSS profile of the car being
         optimised (its envelope is recomputed from the moved parameters inside the
         differentiated lap, so the target speed follows the setup); ``aggression`` is the
@@ -129,7 +139,7 @@ class LapProblem:
                 base = envelope.cached_envelope(car, envelope_config)
                 n_steps = simulate.n_steps_for(track, config, base, min(low, aggression))
         if n_steps is None:
-            slow = slowest_limits(limits, space.names, space.bounds_dict())
+            slow = slowest_limits(limits, space.names, np.asarray([space.lo]))
             n_steps = simulate.n_steps_for(track, config, slow)
         return cls(
             track=track,
@@ -166,22 +176,12 @@ class LapProblem:
             mode: ``"reverse"`` (one backward pass) or ``"forward"`` (one forward pass with
                 ``space.size`` tangents).
         """
+        loss = self.loss
         if mode == "reverse":
             # reverse mode does not go through an early-exit while_loop: scan the budget
             scan = dataclasses.replace(self.config, early_exit=False)
-            return jax.value_and_grad(dataclasses.replace(self, config=scan).loss, has_aux=True)
-        if mode == "forward":
-
-            def fwd(x, car, driver, limits):
-                def f(xx):
-                    c, aux = self.loss(xx, car, driver, limits)
-                    return c, (c, aux)
-
-                g, (c, aux) = jax.jacfwd(f, has_aux=True)(x)
-                return (c, aux), g
-
-            return fwd
-        raise ValueError(f"gradient mode {mode!r}: expected one of {', '.join(GRAD_MODES)}")
+            loss = dataclasses.replace(self, config=scan).loss
+        return make_value_and_grad(loss, mode)
 
     # ------------------------------------------------------------------ compiled helpers
     def jitted(self, what: str):

@@ -5,18 +5,22 @@ it for any driver skill without recompiling; :meth:`SetupOptimiser.run` optimise
 base setup or continues a results file, and (with ``out_dir``) writes ``results.json``, a
 checkpoint every few steps, a convergence plot and before/after lap plots. Ctrl-C during the
 loop writes ``results.json`` with everything evaluated so far (``status = "interrupted"``) and
-then re-raises ``KeyboardInterrupt``.
+then re-raises ``KeyboardInterrupt``. See docs/optimisation.md.
 
-Example:
+Example (a whole optimisation, minutes on the thesis course, so not run as a doctest):
     >>> opt = SetupOptimiser.create("windsor_f463", names=["roll_front_share", "a_lat_max"])
-    >>> res = opt.run(skill=1.25, steps=20, out_dir="runs/windsor-1.25")
-    >>> res["best"]["params"]["roll_front_share"]
+    >>> res = opt.run(skill=1.25, steps=20, out_dir="runs/windsor-1.25")  # doctest: +SKIP
+    >>> res["best"]["params"]["roll_front_share"]  # doctest: +SKIP
+    0.6...
+
+Creating the optimiser loads the track and car and builds the problem, nothing is compiled:
+    >>> opt.space.names, opt.grad_mode, opt.problem.n_steps > 0
+    (('roll_front_share', 'a_lat_max'), 'forward', True)
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 from pathlib import Path
@@ -30,7 +34,7 @@ from diffveh.io import params_io, report, track_io
 from diffveh.model import envelope
 from diffveh.sim import costs, simulate
 from optimise import results as rio
-from optimise.adam import Adam, OptRun, is_valid_lap
+from optimise.adam import Adam, OptRun, is_valid_lap, lr_schedule
 from optimise.problem import DEFAULT_WEIGHTS, GRAD_CONFIG, GRAD_MODES, LapProblem
 
 #: Parameters optimised when none are named.
@@ -280,7 +284,7 @@ class SetupOptimiser:
                 consecutive steps).
             checkpoint_every: rewrite checkpoint.json every this many steps (0: never).
             plots: write the convergence and before/after lap plots (needs ``out_dir``).
-            progress: messages and a progress bar on stderr.
+            progress: messages and a tqdm progress bar on stderr.
         """
         skill = float(self.driver(skill).multipliers.mass)
         if steps < 0:
@@ -303,13 +307,9 @@ class SetupOptimiser:
         state = self.adam.set_lr(state, lr0)
         schedule = None
         if lr_final is not None:
-            if not lr_final > 0:
+            if not (lr_final > 0 and np.isfinite(lr_final)):
                 raise ValueError(f"--lr-final {lr_final}: expected a positive learning rate")
-
-            n_sched = max(steps - 1, 1)
-
-            def schedule(i, n=n_sched):
-                return lr_final + (lr0 - lr_final) * 0.5 * (1.0 + math.cos(math.pi * i / n))
+            schedule = lr_schedule(lr0, lr_final, steps)  # optax.cosine_decay_schedule
 
         settings = {
             "lr": lr0,

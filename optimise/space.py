@@ -7,7 +7,8 @@
 The names, bounds and units are :mod:`diffveh.sim.parameters`' (re-exported here).
 
 Example:
-    >>> from diffveh import driver, presets
+    >>> from diffveh.driving import driver
+    >>> from diffveh.io import presets
     >>> from diffveh.driving.speed_profile import SpeedProfileParams
     >>> car = presets.get_preset("default")
     >>> space = Space.create(["roll_front_share", "a_lat_max"], car)
@@ -70,6 +71,16 @@ import dataclasses
 @dataclasses.dataclass(frozen=True)
 class Space:
     """An ordered set of bounded parameters and the sigmoid map to an unconstrained vector.
+
+    Example (no unconstrained value leaves the box; see docs/optimisation.md):
+        >>> space = Space.create(["xi", "omega"])
+        >>> space.bounds_dict()
+        {'xi': (0.2, 3.0), 'omega': (0.1, 5.0)}
+        >>> z = space.to_unconstrained([1.0, 4.0])
+        >>> [round(float(v), 9) for v in space.from_unconstrained(z)]
+        [1.0, 4.0]
+        >>> space.contains(space.from_unconstrained([-1e3, 1e3]))
+        True
 
     Attributes:
         names: parameter names (a subset of :data:`NAMES` or :data:`EXTRA_NAMES`).

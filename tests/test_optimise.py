@@ -9,12 +9,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
-from diffveh.driving import track as T
-from diffveh.io import presets
+from diffveh.model import balance
 from optimise import results as rio
 from optimise import space as S
-from optimise.adam import Adam, best_entry
+from optimise.adam import Adam, best_entry, lr_schedule, zero_non_finite
 from optimise.problem import GRAD_CONFIG
 from optimise.run import SetupOptimiser
 
@@ -23,23 +24,21 @@ LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 
 def _stadium(straight=60.0, radius=30.0, width=4.0):
     """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    xy = T.stadium_points(straight, radius)
+    xy = centreline.stadium_points(straight, radius)
     n = len(xy)
-    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("default")
+    return diffveh.get_preset("default")
 
 
 # ------------------------------------------------------------------------------ space
 def test_bounds_are_the_documented_ones(car):
     b = S.bounds(car)
     lo, hi = b["roll_front_share"]
-    a_lo, a_hi = __import__("diffveh.model.vehicle", fromlist=["x"]).achievable_roll_share_range(
-        car
-    )
+    a_lo, a_hi = balance.achievable_roll_share_range(car)
     assert lo == max(0.25, a_lo) and hi == min(0.85, a_hi)
     assert b["xi"] == (0.2, 3.0) and b["omega"] == (0.1, 5.0) and b["kp"] == (0.0, 20.0)
     assert b["a_lat_max"] == (4.0, 10.0)
@@ -60,9 +59,8 @@ def test_sigmoid_map_round_trip_and_stays_in_the_box(car):
 
 def test_apply_sets_every_parameter(car):
     from diffveh.driving import driver as drv
-    from diffveh.model import vehicle
 
-    d = drv.make_driver(car, skill=1.25)
+    d = diffveh.make_driver(car, skill=1.25)
     vals = {
         "roll_front_share": 0.4,
         "xi": 1.1,
@@ -73,7 +71,7 @@ def test_apply_sets_every_parameter(car):
         "a_drive_max": 2.0,
     }
     c2, d2, l2 = S.apply(vals, car, d, LIMITS)
-    assert float(vehicle.roll_front_share(c2)) == pytest.approx(0.4)
+    assert float(balance.roll_front_share(c2)) == pytest.approx(0.4)
     assert (d2.xi, d2.omega, d2.kp) == (1.1, 2.5, 6.0)
     assert (l2.a_lat_max, l2.a_brake_max, l2.a_drive_max, l2.v_max) == (8.0, 6.0, 2.0, 30.0)
     assert S.current_values(c2, d2, l2) == pytest.approx(vals)
@@ -149,8 +147,127 @@ def test_nonfinite_gradient_components_do_not_move_the_point(car):
     adam = Adam(loss, space, lr=0.1)
     run = adam.run((), 3, adam.init([1.0, 2.0]), progress=False, tol=0.0)
     assert not run.history[0]["grad_finite"]
+    assert run.history[0]["grad"]["omega"] is None  # strict JSON: no NaN
     assert run.history[-1]["params"]["omega"] == pytest.approx(2.0)
     assert run.history[-1]["params"]["xi"] < 1.0
+    # the guard in the optimiser's chain said so, and Adam's moments stayed finite
+    assert Adam.found_non_finite(run.state)
+    leaves = jax.tree_util.tree_leaves(run.state.opt_state)
+    assert all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in leaves)
+    finite = Adam(_quadratic([1.3, 2.2]), space, lr=0.1)
+    run_f = finite.run((), 2, finite.init([0.5, 4.0]), progress=False, tol=0.0)
+    assert run_f.history[-1]["grad_finite"] and not Adam.found_non_finite(run_f.state)
+
+
+def test_guard_zeroes_only_the_non_finite_components():
+    guard = zero_non_finite()
+    state = guard.init(None)
+    g, state = guard.update(jnp.array([1.5, jnp.nan, -2.0, jnp.inf, -jnp.inf]), state)
+    np.testing.assert_array_equal(np.asarray(g), [1.5, 0.0, -2.0, 0.0, 0.0])
+    assert bool(state.found_non_finite)
+    g, state = guard.update(jnp.array([1.5, -2.0]), state)  # a finite step clears the flag
+    np.testing.assert_array_equal(np.asarray(g), [1.5, -2.0])
+    assert not bool(state.found_non_finite)
+    tree = {"a": jnp.array([jnp.nan, 1.0]), "b": jnp.array(3.0)}
+    g, state = guard.update(tree, state)
+    assert np.asarray(g["a"]).tolist() == [0.0, 1.0] and float(g["b"]) == 3.0
+    assert bool(state.found_non_finite)
+
+
+def _bumpy(x):
+    # not separable, not quadratic: every entry of the gradient depends on both parameters
+    return jnp.sin(3.0 * x[0]) * x[1] + 0.5 * x[1] ** 2 + jnp.exp(0.3 * x[0] * x[1]), {}
+
+
+@pytest.mark.parametrize("mode", ["reverse", "forward"])
+def test_gradient_in_z_is_the_derivative_of_the_bounded_loss(car, mode):
+    """The optimiser's gradient in the unconstrained z equals central finite differences of
+    loss(from_unconstrained(z)) (float64), and its dcost/dx those of loss(x): the sigmoid's
+    chain rule, width of the box included, is right in both gradient modes."""
+    space = S.Space.create(["xi", "omega"], car)  # boxes of width 2.8 and 4.9
+    adam = Adam(_bumpy, space, lr=0.1, grad_mode=mode)
+
+    def central(f, p, h=1e-6):
+        return [(f(p + h * e) - f(p - h * e)) / (2 * h) for e in np.eye(p.size)]
+
+    def loss_z(z):
+        return float(_bumpy(space.from_unconstrained(jnp.asarray(z)))[0])
+
+    def loss_x(x):
+        return float(_bumpy(jnp.asarray(x))[0])
+
+    for z in ([0.3, -1.2], [2.5, 1.0], [-4.0, 6.0]):
+        z = np.array(z)
+        cost, _, x, g_x, g_z = adam.evaluate(z)
+        assert float(cost) == pytest.approx(loss_z(z), rel=1e-14)
+        np.testing.assert_allclose(np.asarray(g_z), central(loss_z, z), rtol=1e-7, atol=1e-9)
+        x = np.asarray(x)
+        np.testing.assert_allclose(np.asarray(g_x), central(loss_x, x), rtol=1e-7, atol=1e-9)
+    # and the update uses it: Adam's first step moves z by lr against the sign of dcost/dz
+    state = adam.init([1.0, 2.0])
+    g_z = np.asarray(adam.evaluate(state.z)[4])
+    new = adam.step(state, ())[0]
+    np.testing.assert_allclose(
+        np.asarray(new.z) - np.asarray(state.z), -0.1 * np.sign(g_z), rtol=1e-6
+    )
+
+
+def test_lr_schedule_half_cosine_from_lr_to_lr_final():
+    sched = lr_schedule(0.2, 0.05, steps=9)  # steps 0..8 of a 9-step run
+    assert float(sched(0)) == pytest.approx(0.2, rel=1e-14)
+    assert float(sched(4)) == pytest.approx(0.125, rel=1e-14)  # half way: the mean
+    assert float(sched(2)) == pytest.approx(0.05 + 0.15 * 0.5 * (1 + np.cos(np.pi / 4)))
+    assert float(sched(8)) == pytest.approx(0.05, rel=1e-14)  # the last step of the run
+    assert float(sched(30)) == pytest.approx(0.05, rel=1e-14)  # and after it
+    vals = [float(sched(i)) for i in range(9)]
+    assert np.all(np.diff(vals) < 0)
+    assert float(lr_schedule(0.1, 0.3, steps=3)(2)) == pytest.approx(0.3)  # may also rise
+    with pytest.raises(ValueError, match="final learning rate"):
+        lr_schedule(0.1, 0.0, steps=3)
+
+
+def test_learning_rate_in_the_state_sets_the_step_without_recompiling(car):
+    space = S.Space.create(["xi", "omega"], car)
+    adam = Adam(_bumpy, space, lr=0.1)
+    state = adam.init([1.0, 2.0])
+    big = adam.step(adam.set_lr(state, 0.3), ())[0]
+    small = adam.step(adam.set_lr(state, 0.03), ())[0]
+    dz_big = np.asarray(big.z) - np.asarray(state.z)
+    dz_small = np.asarray(small.z) - np.asarray(state.z)
+    np.testing.assert_allclose(dz_big, 10.0 * dz_small, rtol=1e-12)
+    assert Adam.current_lr(adam.set_lr(state, 0.3)) == 0.3
+    # a scheduled run records each step's rate, and one compilation served every rate
+    sched = lr_schedule(0.3, 0.03, steps=5)
+    run = adam.run((), 5, state, tol=0.0, progress=False, lr_schedule=sched)
+    assert [h["lr"] for h in run.history] == pytest.approx([float(sched(i)) for i in range(5)])
+    assert adam._update._cache_size() == 1
+    with pytest.raises(ValueError, match="learning rate"):
+        adam.set_lr(state, -1.0)
+
+
+def test_progress_bar_on_stderr_only_when_asked_and_ctrl_c_ends_cleanly(car, capsys, monkeypatch):
+    space = S.Space.create(["xi", "omega"], car)
+    adam = Adam(_quadratic([1.3, 2.2]), space, lr=0.2)
+    adam.run((), 3, adam.init([0.5, 4.0]), tol=0.0, progress=False)
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""
+    adam.run((), 3, adam.init([0.5, 4.0]), tol=0.0, progress=True, label="bowl ")
+    out = capsys.readouterr()
+    assert out.out == "" and "bowl" in out.err and "3/3" in out.err and "best" in out.err
+    real_step = adam.step
+    calls = {"n": 0}
+
+    def flaky(state, args):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real_step(state, args)
+
+    monkeypatch.setattr(adam, "step", flaky)
+    run = adam.run((), 10, adam.init([0.5, 4.0]), tol=0.0, progress=True)
+    assert run.status == "interrupted" and len(run.history) == 2 and run.state.step == 2
+    assert run.best is run.history[1]
+    assert "2/10" in capsys.readouterr().err
 
 
 def test_optimiser_state_json_round_trip(car):
@@ -170,6 +287,35 @@ def test_optimiser_state_json_round_trip(car):
     other = S.Space.create(["xi"], car)
     with pytest.raises(ValueError, match="parameters stored"):
         Adam(_quadratic([1.0]), other).state_from_json(json.loads(text))
+    # a results file written before the finite-gradient guard had a state still resumes
+    old = json.loads(text)
+    assert old["opt_state_leaves"][0] is False  # the guard's leaf comes first
+    old["opt_state_leaves"] = old["opt_state_leaves"][1:]
+    back_old = adam.state_from_json(old)
+    for a, b in zip(
+        jax.tree_util.tree_leaves(back_old.opt_state),
+        jax.tree_util.tree_leaves(back.opt_state),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    old["opt_state_leaves"] = old["opt_state_leaves"][1:]
+    with pytest.raises(ValueError, match="does not match an Adam state"):
+        adam.state_from_json(old)
+
+
+def test_problem_steps_at_the_slowest_limits_of_the_box(car):
+    import dataclasses
+
+    from optimise.problem import LapProblem
+
+    trk = _stadium(straight=10.0, radius=100.0)  # mostly corner: its time is the grip's
+    prob = LapProblem.create(trk, car, LIMITS, ["xi", "a_lat_max"])
+    slow = dataclasses.replace(LIMITS, a_lat_max=prob.space.bounds_dict()["a_lat_max"][0])
+    assert prob.n_steps == diffveh.n_steps_for(trk, GRAD_CONFIG, slow)
+    # the lower lateral limit (4 m/s^2 against the base 7) needs a longer step budget
+    assert prob.n_steps > diffveh.n_steps_for(trk, GRAD_CONFIG, LIMITS)
+    fixed = LapProblem.create(trk, car, LIMITS, ["xi", "omega"])  # no limit moved: the base's
+    assert fixed.n_steps == diffveh.n_steps_for(trk, GRAD_CONFIG, LIMITS)
 
 
 # ------------------------------------------------------------------------------ real laps
@@ -386,12 +532,11 @@ def test_cli_resume_refuses_conflicting_flags(straight_run, tmp_path):
 
 
 def test_main_cli_exit_status_2_when_wired(tmp_path, capsys):
-    from diffveh import cli
+    from diffveh.cli import app as cli  # the main parser lives in diffveh.cli.app
 
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    if "sweep" not in sub.choices:
-        pytest.skip("diffveh.cli does not register cli_opt yet")
+    assert "sweep" in sub.choices and "optimise" in sub.choices
     code = cli.main(["sweep", "--track", "windsor_f463", "--param", "bogus=1:2:3"])
     assert code == 2
     err = capsys.readouterr().err

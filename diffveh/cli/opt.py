@@ -15,7 +15,11 @@ named parameters within their documented bounds (:mod:`optimise`) and writes int
 ``results.json``, ``convergence.png``, ``lap_before.png`` and ``lap_after.png``; ``--resume``
 continues a results folder into a new one. Bad input raises ``ValueError`` /
 ``FileNotFoundError`` / ``FileExistsError`` with a message naming the flag (one line, exit
-status 2 through ``diffveh.cli``). Progress goes to stderr.
+status 2 through ``diffveh.cli``). Progress (tqdm bars, messages) goes to stderr.
+
+Why this module is longer than 400 lines: ``diffveh sweep`` and ``diffveh optimise`` share their
+options (driver, speed law, envelope, grid names) and their validation; one module keeps the two
+commands' flags identical.
 """
 
 from __future__ import annotations
@@ -23,6 +27,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+from diffveh.numerics import integrate
 
 __all__ = ["register", "run_optimise", "run_sweep"]
 
@@ -32,10 +38,6 @@ _LIMIT_FLAGS = (
     ("a_drive_max", "--a-drive-max", "[m/s^2] drive limit"),
     ("v_max", "--v-max", "[m/s] top speed"),
 )
-
-
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 def _add_limits(p: argparse.ArgumentParser, defaults: bool = True) -> None:
@@ -160,8 +162,10 @@ def register(subparsers) -> None:
         help="comma-separated internal-model mass multipliers, e.g. 1.0,1.25,1.5 (default: "
         "the driver's, 1.0 for machine)",
     )
-    p.add_argument("--dt", type=float, default=2e-3, help="[s] time step (default 0.002)")
-    p.add_argument("--method", default="euler", choices=["euler", "heun", "rk4"])
+    p.add_argument(
+        "--dt", type=float, default=integrate.DEFAULT_DT, help="[s] time step (default 0.002)"
+    )
+    p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per lap")
     p.add_argument("--plot", metavar="FILE", help="lap time / peak offset figure (.png/.pdf/.svg)")
     _add_limits(p)
@@ -197,7 +201,8 @@ def register(subparsers) -> None:
         "--lr-final",
         type=float,
         default=None,
-        help="if given, the learning rate falls from --lr to this over the steps (half cosine)",
+        help="if given, the learning rate falls from --lr to this over the steps (half cosine, "
+        "optax.cosine_decay_schedule)",
     )
     p.add_argument("--tol", type=float, default=1e-4, help="relative cost change for convergence")
     p.add_argument("--patience", type=int, default=3, help="converged steps in a row to stop")

@@ -19,10 +19,14 @@ scalar parameter leaf it knows (:data:`diffveh.sim.parameters.EXTRA_NAMES`: ``sp
 swept, each point's driver model is rebuilt from that point's car (the skill multiplies the
 believed mass of the car actually driven).
 
-Example:
-    >>> rows = sweep(track, car, {"roll_front_share": np.linspace(0.3, 0.7, 5)},
-    ...              skills=[1.0, 1.5])
-    >>> len(rows)
+Example (skipped in the doctests: ten full laps of Monza take minutes on a 2-core CPU;
+``tests/test_batch.py`` runs sweeps):
+    >>> from diffveh.io.presets import default_car
+    >>> from diffveh.io.track_io import load_track
+    >>> track, _ = load_track("Monza")
+    >>> rows = sweep(track, default_car(), {"roll_front_share": np.linspace(0.3, 0.7, 5)},
+    ...              skills=[1.0, 1.5])  # doctest: +SKIP
+    >>> len(rows)  # doctest: +SKIP
     10
 """
 
@@ -39,11 +43,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
+from tqdm import tqdm
 
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track
-from diffveh.model import envelope, vehicle
+from diffveh.model import balance, envelope, vehicle
 from diffveh.sim import devices, metrics, parameters, simulate
 
 #: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records.
@@ -140,11 +145,21 @@ def grid_points(
     return names, pts[:, :-1], pts[:, -1].copy()
 
 
-def slowest_limits(limits: sp.SpeedProfileParams, names, values: np.ndarray):
-    """Base limits with every swept speed-profile limit at its smallest grid value."""
-    upd = {n: float(np.min(values[:, i])) for i, n in enumerate(names) if n in sp.BOUNDS}
-    import dataclasses
+def slowest_limits(
+    limits: sp.SpeedProfileParams, names, values: np.ndarray
+) -> sp.SpeedProfileParams:
+    """Base limits with every speed-profile limit among ``names`` at its smallest value in
+    ``values`` (P columns in the order of ``names``): the grid's slowest limits, or with the
+    one row of a box's lower bounds, the box's (:class:`optimise.problem.LapProblem`).
 
+    Example:
+        >>> base = sp.SpeedProfileParams()
+        >>> lim = slowest_limits(base, ("xi", "a_lat_max"), np.array([[1.0, 9.0], [2.0, 6.0]]))
+        >>> lim.a_lat_max, lim.a_brake_max == base.a_brake_max
+        (6.0, True)
+    """
+    values = np.asarray(values, dtype=float).reshape(-1, len(names))
+    upd = {n: float(np.min(values[:, i])) for i, n in enumerate(names) if n in sp.BOUNDS}
     return dataclasses.replace(limits, **upd) if upd else limits
 
 
@@ -177,7 +192,7 @@ def batched_lap_function(
             lim = envelope.envelope(c, envelope_config)
         res = lap(c, d, lim)
         extra = {
-            "roll_front_share": vehicle.roll_front_share(c),
+            "roll_front_share": balance.roll_front_share(c),
             "profile_lap_time": sp.profile_lap_time(
                 track, simulate.reference_speed(track, lim, d.aggression)
             ),
@@ -190,11 +205,6 @@ def batched_lap_function(
         return batched(jnp.asarray(values), jnp.asarray(skills), car, driver, limits)
 
     return f
-
-
-def _say(msg, progress):
-    if progress:
-        print(msg, file=sys.stderr, flush=True)
 
 
 def batched_laps(
@@ -218,6 +228,9 @@ def batched_laps(
 
     The batch axis is sharded over ``mesh`` (all devices by default, :mod:`diffveh.sim.devices`):
     each device runs its slice of the batch; results equal the one-device ones.
+
+    ``progress``: a tqdm bar on stderr with the batch's two stages (compile, run) and their
+    times.
     """
     values = np.asarray(values, dtype=float).reshape(len(skills), len(names))
     if n_steps is None and envelope_config is not None:
@@ -242,25 +255,36 @@ def batched_laps(
         in_shardings=(replicated, replicated, replicated, split, split),
         out_shardings=split,
     )
-    _say(
-        f"sweep: {b} laps in one batch ({float(track.length):.0f} m, up to {n_steps} steps of "
-        f"{config.dt * 1e3:g} ms, {config.method}); compiling...",
-        progress,
-    )
-    t0 = time.perf_counter()
-    compiled = f.lower(car, driver, limits, values, skills).compile()
-    t_compile = time.perf_counter() - t0
-    _say(f"compiled in {t_compile:.1f} s; running {b} laps...", progress)
-    t0 = time.perf_counter()
-    res, extra = devices.gather(
-        jax.block_until_ready(compiled(car, driver, limits, values, skills))
-    )
-    t_run = time.perf_counter() - t0
-    res, extra = jax.tree_util.tree_map(lambda y: y[:b], (res, extra))
-    _say(
-        f"ran {b} laps in {t_run:.1f} s ({t_run / b:.2f} s per lap) on {n_dev} device(s)",
-        progress,
-    )
+    # progress: two stages (compile, run) of one batch on a tqdm bar on stderr
+    with tqdm(
+        total=2,
+        desc=f"sweep: {b} laps in one batch",
+        unit="stage",
+        file=sys.stderr,
+        disable=not progress,
+        dynamic_ncols=True,
+    ) as bar:
+        bar.set_postfix_str(
+            f"compiling ({float(track.length):.0f} m, up to {n_steps} steps of "
+            f"{config.dt * 1e3:g} ms, {config.method})"
+        )
+        t0 = time.perf_counter()
+        compiled = f.lower(car, driver, limits, values, skills).compile()
+        t_compile = time.perf_counter() - t0
+        bar.set_postfix_str(f"compiled in {t_compile:.1f} s; running {b} laps", refresh=False)
+        bar.update(1)
+        t0 = time.perf_counter()
+        res, extra = devices.gather(
+            jax.block_until_ready(compiled(car, driver, limits, values, skills))
+        )
+        t_run = time.perf_counter() - t0
+        res, extra = jax.tree_util.tree_map(lambda y: y[:b], (res, extra))
+        bar.set_postfix_str(
+            f"compiled in {t_compile:.1f} s, ran {b} laps in {t_run:.1f} s "
+            f"({t_run / b:.2f} s per lap) on {n_dev} device(s)",
+            refresh=False,
+        )
+        bar.update(1)
     timing = {"compile_s": t_compile, "run_s": t_run, "n_steps": n_steps, "devices": n_dev}
     return res, extra, timing
 
@@ -297,7 +321,7 @@ def sweep(
             its mass multiplier.
         n_steps: static lap length in steps (default: at the grid's slowest limits).
         track_name, vehicle_name: recorded in the rows.
-        progress: messages on stderr.
+        progress: a progress bar (compile, run) on stderr.
         return_result: also return the batched LapResult.
         mesh: device mesh of the batch axis (all devices by default, see
             :mod:`diffveh.sim.devices`).

@@ -189,9 +189,18 @@ def finalise(m: LapMetrics, distance, t_budget) -> Summary:
     )
 
 
-def _finite_or_none(x, digits=6):
+def finite_or_none(x, digits: int | None = 6):
+    """``float(x)`` rounded to ``digits`` (None: not rounded), or None if it is not finite
+    (strict JSON has no NaN or infinity).
+
+    Example:
+        >>> finite_or_none(1.23456789, 3), finite_or_none(float("nan")), finite_or_none(2.5, None)
+        (1.235, None, 2.5)
+    """
     v = float(x)
-    return None if not math.isfinite(v) else round(v, digits)
+    if not math.isfinite(v):
+        return None
+    return v if digits is None else round(v, digits)
 
 
 def lap_summary(res, index=None) -> dict:
@@ -202,16 +211,16 @@ def lap_summary(res, index=None) -> dict:
         return v if index is None else v[index]
 
     return {
-        "lap_time_s": _finite_or_none(get("lap_time"), 4),
+        "lap_time_s": finite_or_none(get("lap_time"), 4),
         "completed": bool(get("completed")),
         "off_track": bool(get("off_track")),
-        "off_track_at_m": _finite_or_none(get("off_track_s"), 2),
+        "off_track_at_m": finite_or_none(get("off_track_s"), 2),
         "spun": bool(get("spun")),
         "non_finite": bool(get("non_finite")),
-        "rms_offset_m": _finite_or_none(get("rms_offset"), 5),
-        "max_abs_offset_m": _finite_or_none(get("max_abs_offset"), 5),
-        "max_lateral_acceleration_mps2": _finite_or_none(get("max_lateral_acceleration"), 4),
-        "max_tyre_utilisation": _finite_or_none(get("max_utilisation"), 5),
-        "max_excess_offset_m": _finite_or_none(get("max_excess_offset"), 4),
-        "distance_m": _finite_or_none(get("distance"), 2),
+        "rms_offset_m": finite_or_none(get("rms_offset"), 5),
+        "max_abs_offset_m": finite_or_none(get("max_abs_offset"), 5),
+        "max_lateral_acceleration_mps2": finite_or_none(get("max_lateral_acceleration"), 4),
+        "max_tyre_utilisation": finite_or_none(get("max_utilisation"), 5),
+        "max_excess_offset_m": finite_or_none(get("max_excess_offset"), 4),
+        "distance_m": finite_or_none(get("distance"), 2),
     }
