@@ -35,7 +35,10 @@ import subprocess
 import sys
 import time
 
-FLAG = "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from diffveh.numerics import xla  # the flag only (no JAX computation in the parent)
+
 GRAD_NAMES = "roll_front_share,xi,omega,kp,a_lat_max,a_brake_max,a_drive_max"
 
 
@@ -74,7 +77,7 @@ LAP_CONFIG = dict(dt=2e-3, method="euler")
 def _single_lap(jax, simulate, car, drv, trk, limits, cfg):
     n = simulate.n_steps_for(trk, cfg, limits, drv.aggression)
     t0 = time.perf_counter()
-    comp = simulate._simulate_jit.lower(car, drv, trk, limits, cfg, n).compile()
+    comp = simulate.compile_lap(car, drv, trk, limits, cfg, n)
     t_compile = time.perf_counter() - t0
     t_run, res = _best(lambda: jax.block_until_ready(comp(car, drv, trk, limits)))
     return n, t_compile, t_run, res
@@ -197,6 +200,8 @@ def child_baselines(args):
     import jax.numpy as jnp
     from jax.flatten_util import ravel_pytree
 
+    from diffveh.sim import frenet
+
     trk, _ = track_io.load_track(args.track)
     cfg = simulate.SimConfig(**LAP_CONFIG)
     _, _, t_lap, res = _single_lap(jax, simulate, car, drv, trk, limits, cfg)
@@ -226,7 +231,7 @@ def child_baselines(args):
         ctrl = simulate.controls(car, drv, model, trk, v_ref, st, c0.memory, cfg)[0]
         d_car, _ = simulate.vehicle.evaluate(st.car, ctrl, car, cfg.vehicle)
         kappa = simulate.interpolate(trk, st.s).curvature
-        s_dot, n_dot, dpsi_dot = simulate._frenet_rates(st, d_car, kappa)
+        s_dot, n_dot, dpsi_dot = frenet.pose_rates(st, d_car, kappa)
         return ravel_pytree(simulate.LapState(car=d_car, s=s_dot, n=n_dot, dpsi=dpsi_dot))[0]
 
     vf_jit = jax.jit(vf)
@@ -307,7 +312,7 @@ def main():
     if args.quick:
         args.batches, args.baseline_s = "1,8", 1.0
     env = dict(os.environ)
-    env.setdefault("XLA_FLAGS", FLAG)
+    xla.configure(env)
     peak32, peak_how = _peak_gflops()
     print(f"XLA_FLAGS={env.get('XLA_FLAGS', '')!r}; {peak_how}: peak {peak32:.0f} GFLOP/s f32")
     print(f"load average before: {os.getloadavg()}")
@@ -377,7 +382,6 @@ def main():
         )
     print(f"\nload average after: {os.getloadavg()}")
     if args.json:
-        sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
         from diffveh.io.output import write_new_json
 
         print(f"wrote {write_new_json(args.json, rows)}")

@@ -5,7 +5,7 @@
                                [--json out.json]
 
 The lap is the optimiser's (:class:`optimise.problem.LapProblem` with
-:data:`optimise.problem.GRAD_CONFIG`: semi-implicit Euler at 2 ms, smooth gear choice), at the
+:data:`optimise.problem.GRAD_CONFIG`: explicit Euler at 2 ms, smooth gear choice), at the
 base setup (default driver gains and speed-profile limits), in float64. For each parameter of
 :data:`optimise.space.NAMES` it prints the forward-mode derivative (``jax.jvp``, one tangent per
 parameter) of the lap time and of the RMS lateral offset beside the central differences

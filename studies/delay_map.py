@@ -1,6 +1,6 @@
 """The map a user wants: reaction delay x front roll share, per circuit.
 
-    python scripts/delay_map.py --out runs/delay-map [--tracks windsor_f463,Norisring,BrandsHatch]
+    python studies/delay_map.py --out runs/delay-map [--tracks windsor_f463,Norisring,BrandsHatch]
         [--delays 0:0.4:9] [--shares 0.28,0.4,0.55,0.65,0.75] [--driver average]
 
 The ``understeer`` and ``oversteer`` presets differ only in the front roll-stiffness share
@@ -15,16 +15,11 @@ the grid at which the lap is no longer completed on track (leaves the track or s
 Writes into the new folder ``--out``: ``delay-map-<track>.png`` (lap time and RMS offset
 over the grid, failures crossed out, the critical delay drawn),
 ``delay-map.json`` (every lap and the critical delays) and ``critical-delays.md``. Sets the
-XLA CPU flag of SPEC sec. 10 (before JAX starts) unless XLA_FLAGS is already set, and float64.
+XLA CPU flag of docs/performance.md (before JAX starts; :func:`diffveh.numerics.xla.configure`)
+and float64.
 """
 
 from __future__ import annotations
-
-import os
-
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-)
 
 import argparse
 import sys
@@ -46,9 +41,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from diffveh.driving import speed_profile as sp
 from diffveh.io import driver_io, presets, track_io
 from diffveh.io.output import save_figure, write_new_json, write_new_text
-from diffveh.model import vehicle
+from diffveh.model import balance
+from diffveh.numerics import xla
 from diffveh.sim import batch
 from optimise.space import ROLL_SHARE_BOX
+
+xla.configure()  # before the first JAX computation
 
 #: The presets' front roll shares (diffveh.io.presets), marked in the table.
 PRESET_SHARES = {0.28: "oversteer", 0.55: "default", 0.75: "understeer"}
@@ -134,7 +132,7 @@ def main():
         track, raw = track_io.load_track(track_name)
         by_setup = {}
         car = presets.get_preset("understeer")
-        lo, hi = vehicle.achievable_roll_share_range(car)
+        lo, hi = balance.achievable_roll_share_range(car)
         shares = np.array([float(x) for x in args.shares.split(",")])
         if np.any(shares < max(lo, ROLL_SHARE_BOX[0])) or np.any(
             shares > min(hi, ROLL_SHARE_BOX[1])

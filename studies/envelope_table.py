@@ -13,7 +13,7 @@ Prints two Markdown tables (docs/envelope.md):
 
 Usage::
 
-    python scripts/envelope_table.py
+    python studies/envelope_table.py
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Runs the ISO 4138 constant-radius test (R = 100 m, RK4 1 ms) for every preset and prints
 (1) the table of gradients, roll gradient, maximum lateral acceleration and critical speed,
 (2) the handling diagram: road-wheel steer [deg] at every 1 m/s^2 of lateral acceleration.
-Usage: ``python scripts/handling_table.py [--presets default,understeer]``. The command line
+Usage: ``python studies/handling_table.py [--presets default,understeer]``. The command line
 enables float64.
 """
 

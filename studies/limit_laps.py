@@ -8,8 +8,8 @@ them, the flags and the largest offset. Several driver variants can be compared 
 
 Usage::
 
-    python scripts/limit_laps.py --out runs/limit-laps.json
-    python scripts/limit_laps.py --tracks Monza,windsor_f463 --variant speed_law=preview \\
+    python studies/limit_laps.py --out runs/limit-laps.json
+    python studies/limit_laps.py --tracks Monza,windsor_f463 --variant speed_law=preview \\
         --variant slip_limit=3.0 --variant ""
 """
 

@@ -17,7 +17,7 @@ every ``L / K``): a smooth, ``K``-parameter shape. Steps:
 
 Usage::
 
-    python scripts/min_time_aggression.py --track windsor_f463 --steps 12 --out runs/min-time.json
+    python studies/min_time_aggression.py --track windsor_f463 --steps 12 --out runs/min-time.json
 """
 
 from __future__ import annotations

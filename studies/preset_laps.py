@@ -1,7 +1,7 @@
 """Closed-loop laps of every preset on every shipped circuit at the default speed profile.
 
 Prints one row per (circuit, preset): lap time, completed / on track / spun, RMS and peak
-offset, and the profile's own lap time. Usage: ``python scripts/preset_laps.py [--tracks
+offset, and the profile's own lap time. Usage: ``python studies/preset_laps.py [--tracks
 A,B] [--presets default,understeer]``. The command line enables float64.
 """
 

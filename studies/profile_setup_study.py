@@ -1,22 +1,16 @@
 """The answer to the thesis's question, beyond it: the optimal setup per driver profile, checked
 by brute force, and one robust setup for the whole population (optimise/population.py).
 
-    python scripts/profile_setup_study.py --out runs/profile-study [--track windsor_f463]
+    python studies/profile_setup_study.py --out runs/profile-study [--track windsor_f463]
         [--steps 20] [--robust-steps 20] [--grid 9]
 
 Writes into the new folder ``--out``: ``study.json`` (every step, the optima, the brute-force
 grid, the robust setup and the cross costs), ``tables.md`` (printed too), ``convergence.png``
-and ``bruteforce.png``. Sets the XLA CPU flag of SPEC sec. 10 (before JAX starts) unless
-XLA_FLAGS is already set, and float64.
+and ``bruteforce.png``. Sets the XLA CPU flag of docs/performance.md (before JAX starts;
+:func:`diffveh.numerics.xla.configure`) and float64.
 """
 
 from __future__ import annotations
-
-import os
-
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-)
 
 import argparse
 import sys
@@ -29,8 +23,11 @@ jax.config.update("jax_enable_x64", True)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diffveh.io.output import save_figure, write_new_json, write_new_text
+from diffveh.numerics import xla
 from optimise.plots import study_figures
 from optimise.population import run_study, summary_tables
+
+xla.configure()  # before the first JAX computation
 
 
 def main():

@@ -1,6 +1,6 @@
 """The setup study: optimal roll-stiffness share and gains per driver skill, checked by brute force.
 
-    python scripts/setup_study.py --out runs/setup-study [--tracks windsor_f463,Norisring]
+    python studies/setup_study.py --out runs/setup-study [--tracks windsor_f463,Norisring]
         [--skills 1.0,1.25,1.5] [--steps 30] [--lr 0.1] [--lr-final 0.02] [--grid 9]
 
 For every track and driver skill (internal-model mass multiplier):
@@ -18,21 +18,16 @@ For every track and driver skill (internal-model mass multiplier):
 
 Writes into the new folder ``--out``: one optimisation folder per track and skill
 (results.json, convergence and lap plots), ``bruteforce-<track>.png``, ``study.json``, and
-prints a Markdown table (copied into docs/optimisation.md). Sets the XLA CPU flag of SPEC
-sec. 10 (before JAX starts) unless XLA_FLAGS is already set, and float64.
+prints a Markdown table (copied into docs/optimisation.md). Sets the XLA CPU flag of
+docs/performance.md (before JAX starts; :func:`diffveh.numerics.xla.configure`) and float64.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
-
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-)
 
 import jax
 
@@ -43,9 +38,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diffveh.io.output import save_figure, write_new_json
+from diffveh.numerics import xla
 from diffveh.sim import batch, costs
 from optimise.run import SetupOptimiser
 from optimise.space import NAMES
+
+xla.configure()  # before the first JAX computation
 
 
 def say(msg: str) -> None:

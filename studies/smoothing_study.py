@@ -3,7 +3,7 @@
 Prints, per track and cut-off wavelength, the peak |curvature| kept and the roughness (RMS of
 d(kappa)/ds), and writes a figure of raw vs processed curvature of the thesis course and Monza.
 
-    python scripts/smoothing_study.py --out smoothing.png
+    python studies/smoothing_study.py --out smoothing.png
 """
 
 import argparse
@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from diffveh.driving import centreline
 from diffveh.driving import track as T
 from diffveh.io import track_io
 from diffveh.io.output import save_figure
@@ -33,7 +34,9 @@ def main():
         cells = []
         for lam in WAVELENGTHS:
             cfg = T.TrackConfig(smoothing_wavelength_m=lam)
-            trk = T.process(raw.xy, raw.w_right, raw.w_left, cfg, correct_widths=raw.has_widths)
+            trk = centreline.process(
+                raw.xy, raw.w_right, raw.w_left, cfg, correct_widths=raw.has_widths
+            )
             k = np.asarray(trk.curvature)
             rough = np.sqrt(np.mean((np.diff(k, append=k[:1]) / float(trk.ds)) ** 2))
             cells.append(f"        {np.abs(k).max():8.4f} {rough:7.4f}")
@@ -42,13 +45,13 @@ def main():
     fig, axes = plt.subplots(2, 2, figsize=(14, 8), constrained_layout=True)
     for row, (name, window) in enumerate([("windsor_f463", (400, 700)), ("Monza", (850, 1100))]):
         raw = track_io.read_track_csv(track_io.resolve_track(name))
-        s_raw, k_raw = T.raw_curvature(raw.xy)
+        s_raw, k_raw = centreline.raw_curvature(raw.xy)
         for col, xlim in enumerate([None, window]):
             ax = axes[row, col]
             ax.plot(s_raw, k_raw, "o", ms=2.5, color="0.5", label="raw points (3-point circle)")
             for lam in [0.0, 15.0, 40.0]:
                 cfg = T.TrackConfig(smoothing_wavelength_m=lam)
-                trk = T.process(raw.xy, raw.w_right, raw.w_left, cfg)
+                trk = centreline.process(raw.xy, raw.w_right, raw.w_left, cfg)
                 ax.plot(trk.s, trk.curvature, lw=0.9, label=f"processed, lambda_c = {lam:g} m")
             if xlim:
                 ax.set_xlim(*xlim)

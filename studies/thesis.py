@@ -1,5 +1,6 @@
-"""The thesis's experiments (SPEC sec. 8): understeer and oversteer setups driven by drivers of
-internal-model multipliers 1.0, 1.25 and 1.5 on the thesis course.
+"""The thesis's experiments (docs/driver.md, "The thesis's four cases"): understeer and
+oversteer setups driven by drivers of internal-model multipliers 1.0, 1.25 and 1.5 on the
+thesis course.
 
 The drivers are the profiles ``thesis-1.0``, ``thesis-1.25``, ``thesis-1.5``
 (:data:`diffveh.driving.driver.PROFILES`): the thesis's own lateral law (eq. 3.10) with its believed

@@ -1,20 +1,14 @@
 """Rerun the thesis's cases 1-4 on the thesis course; write the comparison figures and table.
 
-    python scripts/thesis_cases.py --out cases/ [--law thesis] [--gains xi=0.4,omega=1.8,kp=0.5]
+    python studies/thesis_cases.py --out cases/ [--law thesis] [--gains xi=0.4,omega=1.8,kp=0.5]
 
 The drivers are the thesis profiles (its law, eq. 3.10, and multipliers 1.0/1.25/1.5 on the
 believed mass); ``--law`` and ``--gains`` replace the law and its gains.
 
 Writes one PNG per case and signal (lateral offset, steer, lateral velocity, lateral
 acceleration, yaw rate, tyre utilisation), ``table.md`` and ``table.json`` (new files only).
-Sets the XLA CPU flag of SPEC sec. 10 for speed (a script may; the library never does).
+Sets the XLA CPU flag of docs/performance.md for speed (a script may; the library never does).
 """
-
-import os
-
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-)
 
 import argparse
 import time
@@ -24,7 +18,10 @@ import jax
 import matplotlib.pyplot as plt
 
 from diffveh.io.output import save_figure, write_new_json, write_new_text
+from diffveh.numerics import xla
 from studies import thesis as experiments
+
+xla.configure()  # before the first JAX computation
 
 
 def main():

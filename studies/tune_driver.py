@@ -4,7 +4,7 @@ K_p around a base point, each judged by the lateral offset over a lap of the the
 Each sweep is one batched (``vmap``) lap computation. Prints a table and writes a figure of
 RMS and peak |offset| against each gain.
 
-    python scripts/tune_driver.py --law thesis --out tuning-thesis.png [--track windsor_f463]
+    python studies/tune_driver.py --law thesis --out tuning-thesis.png [--track windsor_f463]
         [--vehicle understeer] [--profile expert] [--base xi=0.4,omega=3,kp=1]
         [--values omega=1,2,3,4]
 
@@ -13,14 +13,8 @@ delay, lag and internal model; the swept gains replace the profile's), ``--value
 the default sweep values of a gain. A lap that leaves the track or spins is marked with a
 red cross in the figure and ``off``/``spun`` in the table.
 
-It sets the XLA CPU flag of SPEC sec. 10 for speed (a script may; the library never does).
+It sets the XLA CPU flag of docs/performance.md for speed (a script may; the library never does).
 """
-
-import os
-
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-)
 
 import argparse
 import time
@@ -37,7 +31,10 @@ from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.io import presets, track_io
 from diffveh.io.output import save_figure
+from diffveh.numerics import xla
 from diffveh.sim import simulate
+
+xla.configure()  # before the first JAX computation
 
 SWEEPS = {
     "xi": [0.4, 0.6, 0.8, 1.0, 1.3, 1.6, 2.0],
@@ -81,7 +78,7 @@ def main():
 
     run = jax.jit(
         jax.vmap(
-            lambda d: simulate._simulate_jit(car, d, trk, limits, cfg, n),
+            lambda d: simulate.lap_function(trk, cfg, n)(car, d, limits),
         )
     )
     fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)

@@ -2,7 +2,7 @@
 
 Runs closed-loop laps recording every step and prints the largest change of any tyre's
 utilisation between consecutive steps, overall and below 10 m/s, and the peak utilisation.
-Usage: ``python scripts/utilisation_smoothness.py [--track T] [--vehicle V]
+Usage: ``python studies/utilisation_smoothness.py [--track T] [--vehicle V]
 [--a-lat-max 2.5,4,7] [--method euler] [--dt 0.002]``. The command line enables float64.
 """
 

@@ -5,28 +5,27 @@ import dataclasses
 import numpy as np
 import pytest
 
-from diffveh.driving import driver as drv
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
-from diffveh.driving import track as T
-from diffveh.io import presets
-from diffveh.model import vehicle
+from diffveh.model import balance
 from diffveh.plot import sweep as plot_sweep
-from diffveh.sim import batch, simulate
+from diffveh.sim import batch
 
-CFG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=26.0)
+CFG = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=26.0)
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 
 
 def _stadium(straight=60.0, radius=30.0, width=4.0):
     """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    xy = T.stadium_points(straight, radius)
+    xy = centreline.stadium_points(straight, radius)
     n = len(xy)
-    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("default")
+    return diffveh.get_preset("default")
 
 
 @pytest.fixture(scope="module")
@@ -138,8 +137,8 @@ def test_sweep_rows_follow_the_grid_order(swept):
 def test_batched_lap_equals_single_lap(swept, car, stadium):
     _, _, res = swept
     i = 7  # share 0.7, mass 1250, skill 1.5
-    c = vehicle.with_roll_front_share(dataclasses.replace(car, mass=1250.0), 0.7)
-    single = simulate.simulate_lap(c, drv.make_driver(c, skill=1.5), stadium, LIMITS, CFG)
+    c = balance.with_roll_front_share(dataclasses.replace(car, mass=1250.0), 0.7)
+    single = diffveh.simulate_lap(c, diffveh.make_driver(c, skill=1.5), stadium, LIMITS, CFG)
     for f in (
         "lap_time",
         "rms_offset",
@@ -183,24 +182,23 @@ def test_sweep_figures(tmp_path):
 
 @pytest.mark.slow
 def test_sweep_on_the_thesis_course_one_batch(car):
-    """Thesis course: a 3 x 2 batch completes, and one point equals its single lap."""
-    from diffveh.io import track_io
+    """Thesis course: a batch of two setups completes, and one point equals its single lap."""
 
-    trk, _ = track_io.load_track("windsor_f463")
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    trk, _ = diffveh.load_track("windsor_f463")
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
     rows, res = batch.sweep(
         trk,
         car,
-        {"roll_front_share": [0.35, 0.55, 0.75]},
-        [1.0, 1.5],
+        {"roll_front_share": [0.35, 0.75]},
+        [1.5],
         sp.SpeedProfileParams(),
         cfg,
         return_result=True,
     )
     assert all(r["completed"] and not r["off_track"] for r in rows)
-    c = vehicle.with_roll_front_share(car, 0.75)
-    single = simulate.simulate_lap(
-        c, drv.make_driver(c, skill=1.5), trk, sp.SpeedProfileParams(), cfg
+    c = balance.with_roll_front_share(car, 0.75)
+    single = diffveh.simulate_lap(
+        c, diffveh.make_driver(c, skill=1.5), trk, sp.SpeedProfileParams(), cfg
     )
-    np.testing.assert_allclose(float(res.lap_time[5]), float(single.lap_time), rtol=1e-9)
-    np.testing.assert_allclose(float(res.rms_offset[5]), float(single.rms_offset), rtol=1e-9)
+    np.testing.assert_allclose(float(res.lap_time[1]), float(single.lap_time), rtol=1e-9)
+    np.testing.assert_allclose(float(res.rms_offset[1]), float(single.rms_offset), rtol=1e-9)

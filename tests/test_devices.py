@@ -17,14 +17,15 @@ CHILD = textwrap.dedent(
     import jax
     jax.config.update("jax_enable_x64", True)
     import numpy as np
+    import diffveh
     from diffveh.sim import batch, devices
     from diffveh.io import presets
-    from diffveh.driving import track as T
+    from diffveh.driving import centreline
     assert len(jax.devices()) == 2, jax.devices()
     n = 160
-    xy = T.circle_points(50.0, n)
-    ring = T.process(xy, np.full(n, 4.0), np.full(n, 4.0), correct_widths=False)
-    car = presets.get_preset("default")
+    xy = centreline.circle_points(50.0, n)
+    ring = centreline.process(xy, np.full(n, 4.0), np.full(n, 4.0), correct_widths=False)
+    car = diffveh.get_preset("default")
     grid = {"roll_front_share": [0.3, 0.5, 0.7]}
     out = {}
     for name, devs in (("one", jax.devices()[:1]), ("two", jax.devices())):

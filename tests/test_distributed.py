@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 from diffveh.cli import distributed
+from diffveh.numerics import xla
 from diffveh.sim import devices
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "scripts" / "distributed_sweep.py"
-FLAG = "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
 #: Three points on two devices: padded to four, two laps per process.
 SWEEP = ["--track", "windsor_f463", "--param", "roll_front_share=0.4:0.6:3", "--json"]
 TIMING = ("compile_s", "run_s")  # each process's own measurement
@@ -36,7 +36,7 @@ def _env(**extra) -> dict:
         for k, v in os.environ.items()
         if not k.startswith(("JAX_", "SLURM_", "OMPI_", "PMI_")) and k != "XLA_FLAGS"
     }
-    env.update(JAX_PLATFORMS="cpu", XLA_FLAGS=FLAG, PYTHONPATH=str(ROOT), **extra)
+    env.update(JAX_PLATFORMS="cpu", XLA_FLAGS=xla.FLAG, PYTHONPATH=str(ROOT), **extra)
     return env
 
 

@@ -9,8 +9,9 @@ import jax.test_util
 import numpy as np
 import pytest
 
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import driver as drv
-from diffveh.driving import track as T
 from diffveh.io import presets
 from diffveh.model import bicycle, tire
 from diffveh.model.suspension import GRAVITY_MPS2
@@ -18,13 +19,13 @@ from diffveh.model.suspension import GRAVITY_MPS2
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("default")
+    return diffveh.get_preset("default")
 
 
 @pytest.fixture(scope="module")
 def circle():
-    xy = T.circle_points(100.0, 300)
-    return T.process(xy, np.full(300, 4.0), np.full(300, 4.0), correct_widths=False)
+    xy = centreline.circle_points(100.0, 300)
+    return centreline.process(xy, np.full(300, 4.0), np.full(300, 4.0), correct_widths=False)
 
 
 def _steer(d, car, *args):
@@ -33,7 +34,7 @@ def _steer(d, car, *args):
 
 
 def test_car_left_of_line_steers_right(car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     steer = _steer(d, car, 1.0, 0.0, 20.0, 0.0, 0.0)
     assert float(steer) < 0
     steer = _steer(d, car, -1.0, 0.0, 20.0, 0.0, 0.0)
@@ -41,12 +42,12 @@ def test_car_left_of_line_steers_right(car):
 
 
 def test_heading_left_of_path_steers_right(car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     assert float(_steer(d, car, 0.0, 0.05, 20.0, 0.0, 0.0)) < 0
 
 
 def test_yaw_rate_feedback_counters_excess_rotation(car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     k = 0.01
     base = _steer(d, car, 0.0, 0.0, 20.0, 20.0 * k, k)
     spinning = _steer(d, car, 0.0, 0.0, 20.0, 2 * 20.0 * k, k)
@@ -87,7 +88,7 @@ def test_feedforward_is_inverse_bicycle_model(car):
     assert float(bicycle.understeer_gradient(car)) == pytest.approx(k_us, rel=1e-12)
     # the preset's design figure (commit 45563cf): tyres 0.40 + compliance 0.83 + roll 0.41
     assert k_us * bicycle.RAD_PER_MPS2_TO_DEG_PER_G == pytest.approx(1.65, abs=0.01)
-    d = drv.make_driver(car, kp=0.0)
+    d = diffveh.make_driver(car, kp=0.0)
     u, kappa = 20.0, 0.01
     steer = float(_steer(d, car, 0.0, 0.0, u, u * kappa, kappa))
     # The driver divides by a speed bounded smoothly below by 1 m/s, smooth_max(u, 1, 0.5),
@@ -126,7 +127,7 @@ def test_internal_model_is_the_bicycle_model_and_takes_multipliers(car):
     with pytest.raises(ValueError, match="unknown key"):
         drv.internal_model(car, {"inertia": 2.0})
     with pytest.raises(ValueError, match="unknown setting"):
-        drv.make_driver(car, gain=1.0)
+        diffveh.make_driver(car, gain=1.0)
 
 
 def test_skill_multiplier_scales_internal_understeer_gradient(car):
@@ -140,7 +141,7 @@ def test_skill_multiplier_scales_internal_understeer_gradient(car):
 
 
 def test_steering_limit_is_smooth_and_bounded(car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     big = _steer(d, car, -50.0, 0.0, 5.0, 0.0, 0.2)
     assert 0 < float(big) <= float(d.max_steer)
     g = jax.grad(lambda x: _steer(d, car, x, 0.0, 5.0, 0.0, 0.2))(-50.0)
@@ -148,7 +149,7 @@ def test_steering_limit_is_smooth_and_bounded(car):
 
 
 def test_too_slow_opens_throttle_too_fast_brakes(car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     assert float(drv.longitudinal_control(d, 20.0, 18.0)) > 0.5
     assert float(drv.longitudinal_control(d, 20.0, 22.0)) < -0.5
     assert float(drv.longitudinal_control(d, 20.0, 20.0)) == 0.0
@@ -157,7 +158,7 @@ def test_too_slow_opens_throttle_too_fast_brakes(car):
 
 
 def test_preview_reads_the_track_ahead(car, circle):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     v_ref = jnp.full(circle.n_points, 25.0)
     pv = drv.preview(d, circle, v_ref, jnp.asarray(10.0), jnp.asarray(20.0))
     assert float(pv.distance) == pytest.approx(5.0 + 0.5 * 20.0, abs=1e-3)
@@ -172,7 +173,7 @@ def test_preview_reads_the_track_ahead(car, circle):
 
 
 def test_lateral_control_gradients_match_finite_differences(car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
 
     def f(xi, omega, kp):
         dd = dataclasses.replace(d, xi=xi, omega=omega, kp=kp)
@@ -183,10 +184,10 @@ def test_lateral_control_gradients_match_finite_differences(car):
 
 def test_driver_jits_and_vmaps_over_skill(car):
     skills = jnp.array([1.0, 1.25, 1.5])
-    drivers = jax.vmap(lambda s: drv.make_driver(car, skill=s))(skills)
+    drivers = jax.vmap(lambda s: diffveh.make_driver(car, skill=s))(skills)
     steer = jax.jit(jax.vmap(lambda dd: _steer(dd, car, 0.0, 0.0, 20.0, 0.2, 0.01)))(drivers)
     one = [
-        float(_steer(drv.make_driver(car, skill=s), car, 0.0, 0.0, 20.0, 0.2, 0.01))
+        float(_steer(diffveh.make_driver(car, skill=s), car, 0.0, 0.0, 20.0, 0.2, 0.01))
         for s in [1.0, 1.25, 1.5]
     ]
     np.testing.assert_allclose(steer, one, rtol=1e-12)
@@ -194,7 +195,7 @@ def test_driver_jits_and_vmaps_over_skill(car):
 
 
 def test_validate_rejects_out_of_range_gains(car):
-    d = drv.make_driver(car, xi=10.0)
+    d = diffveh.make_driver(car, xi=10.0)
     with pytest.raises(ValueError, match="xi"):
         drv.validate(d)
 
@@ -213,7 +214,7 @@ def _hand(car, d):
 
 @pytest.mark.parametrize("law", drv.LAWS)
 def test_every_law_steers_back_to_the_line_in_iso_signs(car, law):
-    d = drv.make_driver(car, law=law)
+    d = diffveh.make_driver(car, law=law)
     # left of the line (d > 0) or heading left of it (dpsi > 0): steer right (negative)
     assert float(_steer(d, car, 0.5, 0.0, 20.0, 0.0, 0.0)) < 0
     assert float(_steer(d, car, -0.5, 0.0, 20.0, 0.0, 0.0)) > 0
@@ -225,7 +226,7 @@ def test_every_law_steers_back_to_the_line_in_iso_signs(car, law):
 def test_thesis_law_is_eq_3_10(car):
     """delta = L kappa_t + (k_us/g)(2 xi omega u tan(dpsi_th) + omega^2 d_th) + K_p (kappa_t -
     r/u) with the thesis's d_th = -d, dpsi_th = -dpsi (measured from the car to the line)."""
-    d = drv.make_driver(car, law="thesis", xi=0.4, omega=1.8, kp=0.5)
+    d = diffveh.make_driver(car, law="thesis", xi=0.4, omega=1.8, kp=0.5)
     length, k_us, u_s = _hand(car, d)
     n, dpsi, r, kappa = 0.6, -0.03, 0.22, 0.012
     hand = (
@@ -247,7 +248,7 @@ def test_thesis_law_correction_scales_with_the_believed_mass(car):
     args = (0.5, 0.02, 20.0, 0.0, 0.0)  # off the line on a straight, no yaw
 
     def correction(law, skill):
-        return float(_steer(drv.make_driver(car, skill=skill, law=law, kp=0.0), car, *args))
+        return float(_steer(diffveh.make_driver(car, skill=skill, law=law, kp=0.0), car, *args))
 
     limit = float(car.steering.max_steer)
     ratio = math.atanh(correction("thesis", 1.5) / limit) / math.atanh(
@@ -259,7 +260,7 @@ def test_thesis_law_correction_scales_with_the_believed_mass(car):
 
 
 def test_heilmeier_law_by_hand(car):
-    d = drv.make_driver(car, law="heilmeier", xi=0.8, omega=4.0, kp=4.0)
+    d = diffveh.make_driver(car, law="heilmeier", xi=0.8, omega=4.0, kp=4.0)
     length, k_us, u_s = _hand(car, d)
     n, dpsi, r, kappa = 0.3, 0.01, 0.21, 0.01
     kappa_ref = kappa - (2 * 0.8 * 4.0 * u_s * math.sin(dpsi) + 16.0 * n) / u_s**2
@@ -271,7 +272,7 @@ def test_heilmeier_law_by_hand(car):
 
 def test_eom_law_is_the_windsor_driver(car):
     """steer = L kappa + 1.1 heading error + 0.1 offset error (EoM_F463.jl), lag 10 1/s."""
-    d = drv.make_driver(car, law="eom")
+    d = diffveh.make_driver(car, law="eom")
     assert float(d.steer_lag_s) == pytest.approx(0.1)
     length = float(car.a + car.b)
     n, dpsi, kappa = 0.4, 0.02, 0.01
@@ -283,9 +284,9 @@ def test_eom_law_is_the_windsor_driver(car):
 
 def test_unknown_law_and_profile_are_rejected(car):
     with pytest.raises(ValueError, match="law 'pid'"):
-        drv.make_driver(car, law="pid")
+        diffveh.make_driver(car, law="pid")
     with pytest.raises(ValueError, match="profile 'pro'"):
-        drv.make_driver(car, profile="pro")
+        diffveh.make_driver(car, profile="pro")
 
 
 # --- the human: delay and lag ---------------------------------------------------------------
@@ -301,7 +302,7 @@ def _run_human(d, commands, dt):
 
 
 def test_zero_delay_and_lag_pass_the_command_exactly(car):
-    d = drv.make_driver(car, profile="machine")
+    d = diffveh.make_driver(car, profile="machine")
     cmds = np.sin(np.arange(50) * 0.37) * 0.1
     np.testing.assert_array_equal(_run_human(d, cmds, 2e-3), cmds)
 
@@ -309,10 +310,10 @@ def test_zero_delay_and_lag_pass_the_command_exactly(car):
 def test_reaction_delay_reads_the_past_with_linear_interpolation(car):
     dt = 2e-3
     cmds = 0.001 * np.arange(100.0) ** 1.5  # any non-linear ramp
-    d = drv.make_driver(car, reaction_delay_s=3 * dt)
+    d = diffveh.make_driver(car, reaction_delay_s=3 * dt)
     out = _run_human(d, cmds, dt)
     np.testing.assert_allclose(out[3:], cmds[:-3], rtol=1e-12)
-    d = drv.make_driver(car, reaction_delay_s=2.5 * dt)
+    d = diffveh.make_driver(car, reaction_delay_s=2.5 * dt)
     out = _run_human(d, cmds, dt)
     np.testing.assert_allclose(out[3:], 0.5 * (cmds[1:-2] + cmds[:-3]), rtol=1e-12)
     # before the history is filled the driver repeats its initial command
@@ -324,7 +325,7 @@ def test_reaction_delay_reads_the_past_with_linear_interpolation(car):
 def test_steering_lag_is_a_first_order_response(car):
     """Step of the command: delta_k = 1 - exp(-k dt / T) (the exact discretisation)."""
     dt, lag = 2e-3, 0.15
-    d = drv.make_driver(car, steer_lag_s=lag)
+    d = diffveh.make_driver(car, steer_lag_s=lag)
     cmds = np.r_[0.0, np.ones(200)]
     out = _run_human(d, cmds, dt)
     k = np.arange(1, 201)
@@ -338,7 +339,7 @@ def test_human_steer_is_differentiable_in_delay_and_lag(car):
     cmds = jnp.asarray(np.sin(np.arange(120) * 0.05))
 
     def last(delay, lag):
-        d = drv.make_driver(car, reaction_delay_s=delay, steer_lag_s=lag)
+        d = diffveh.make_driver(car, reaction_delay_s=delay, steer_lag_s=lag)
         state = drv.initial_driver_state(cmds[0], dt)
 
         def body(st, c):
@@ -352,33 +353,35 @@ def test_human_steer_is_differentiable_in_delay_and_lag(car):
 
 
 def test_profiles_have_their_documented_limitations(car):
-    machine = drv.make_driver(car, profile="machine")
+    machine = diffveh.make_driver(car, profile="machine")
     assert float(machine.reaction_delay_s) == 0.0 and float(machine.steer_lag_s) == 0.0
-    delays = [float(drv.make_driver(car, profile=p).reaction_delay_s) for p in drv.HUMAN_PROFILES]
+    delays = [
+        float(diffveh.make_driver(car, profile=p).reaction_delay_s) for p in drv.HUMAN_PROFILES
+    ]
     assert delays == sorted(delays) and delays[-1] <= drv.MAX_REACTION_DELAY_S
     for m in (1.0, 1.25, 1.5):
-        t = drv.make_driver(car, profile=f"thesis-{m:g}" if m != 1.0 else "thesis-1.0")
+        t = diffveh.make_driver(car, profile=f"thesis-{m:g}" if m != 1.0 else "thesis-1.0")
         assert t.law == "thesis" and float(t.multipliers.mass) == m
     # --law and explicit settings win over the profile
-    d = drv.make_driver(car, profile="thesis-1.25", law="heilmeier", reaction_delay_s=0.2)
+    d = diffveh.make_driver(car, profile="thesis-1.25", law="heilmeier", reaction_delay_s=0.2)
     assert d.law == "heilmeier" and float(d.reaction_delay_s) == 0.2
     assert float(d.multipliers.mass) == 1.25
     for p in drv.PROFILES:
-        drv.validate(drv.make_driver(car, profile=p))
+        drv.validate(diffveh.make_driver(car, profile=p))
 
 
 def test_validate_rejects_out_of_range_delay_and_multipliers(car):
     with pytest.raises(ValueError, match="reaction_delay_s"):
-        drv.validate(drv.make_driver(car, reaction_delay_s=0.5))
+        drv.validate(diffveh.make_driver(car, reaction_delay_s=0.5))
     with pytest.raises(ValueError, match="multiplier mass"):
-        drv.validate(drv.make_driver(car, skill=0.1))
+        drv.validate(diffveh.make_driver(car, skill=0.1))
 
 
 # ------------------------------------------------------------------ the limit driver (speed)
 
 
 def test_feedforward_pedal_by_hand(car):
-    d = drv.make_driver(car, profile="limit")
+    d = diffveh.make_driver(car, profile="limit")
     assert d.speed_law == "feedforward" and d.aggression == 1.0
     mass, drive, brake, resist = 1200.0, 6000.0, 14000.0, 300.0
     # on the profile (no speed error): the force of the profile's acceleration plus drag
@@ -397,7 +400,7 @@ def test_feedforward_pedal_by_hand(car):
 
 
 def test_slip_control_fades_the_pedal_past_the_tyre_peak(car):
-    d = drv.make_driver(car, profile="limit")
+    d = diffveh.make_driver(car, profile="limit")
     driven = jnp.array([False, False, True, True])
     calm = jnp.full(4, 0.3)
     assert float(drv.slip_control(d, 0.8, calm, driven)) == pytest.approx(0.8, rel=1e-9)
@@ -411,9 +414,9 @@ def test_slip_control_fades_the_pedal_past_the_tyre_peak(car):
 
 
 def test_profiles_carry_an_aggression_and_the_speed_law_is_checked(car):
-    values = [drv.make_driver(car, profile=p).aggression for p in drv.HUMAN_PROFILES]
+    values = [diffveh.make_driver(car, profile=p).aggression for p in drv.HUMAN_PROFILES]
     assert values == sorted(values, reverse=True) and values[0] == 1.0
     with pytest.raises(ValueError, match="speed law"):
-        drv.make_driver(car, speed_law="cruise")
+        diffveh.make_driver(car, speed_law="cruise")
     with pytest.raises(ValueError, match="aggression"):
-        drv.validate(drv.make_driver(car, aggression=2.0))
+        drv.validate(diffveh.make_driver(car, aggression=2.0))

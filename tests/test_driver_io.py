@@ -5,20 +5,21 @@ import json
 import numpy as np
 import pytest
 
+import diffveh
 from diffveh import cli
+from diffveh.driving import centreline
 from diffveh.driving import driver as drv
-from diffveh.driving import track as T
-from diffveh.io import driver_io, presets
+from diffveh.io import driver_io
 
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("default")
+    return diffveh.get_preset("default")
 
 
 @pytest.mark.parametrize("profile", list(drv.PROFILES))
 def test_round_trip(tmp_path, car, profile):
-    d = drv.make_driver(car, profile=profile)
+    d = diffveh.make_driver(car, profile=profile)
     path = driver_io.save_driver_toml(d, tmp_path / "d.toml")
     back = driver_io.load_driver_toml(path, car)
     assert back.law == d.law
@@ -29,7 +30,7 @@ def test_round_trip(tmp_path, car, profile):
 
 
 def test_save_never_overwrites(tmp_path, car):
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     p1 = driver_io.save_driver_toml(d, tmp_path / "d.toml")
     p2 = driver_io.save_driver_toml(d, tmp_path / "d.toml")
     assert p1 != p2 and p1.is_file() and p2.is_file()
@@ -42,7 +43,7 @@ def test_partial_file_overrides_a_profile(tmp_path, car):
         "[internal_model]\nc_rear = 0.9\n"
     )
     d = driver_io.load_driver_toml(p, car)
-    novice = drv.make_driver(car, profile="novice", law="thesis")
+    novice = diffveh.make_driver(car, profile="novice", law="thesis")
     assert d.law == "thesis" and float(d.reaction_delay_s) == 0.15
     assert float(d.steer_lag_s) == float(novice.steer_lag_s)  # from the profile
     assert float(d.multipliers.mass) == 1.5 and float(d.multipliers.c_rear) == 0.9
@@ -84,7 +85,7 @@ def test_get_driver_by_profile_or_path(tmp_path, car):
 
 
 def _stadium_csv(tmp_path):
-    xy = T.stadium_points(60.0, 30.0)
+    xy = centreline.stadium_points(60.0, 30.0)
     rows = ["# x_m,y_m,w_tr_right_m,w_tr_left_m"]
     rows += [f"{x:.4f},{y:.4f},4.0,4.0" for x, y in np.asarray(xy)]
     p = tmp_path / "stadium.csv"

@@ -9,10 +9,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import diffveh
 from diffveh import cli
 from diffveh.driving import speed_profile as sp
-from diffveh.io import presets, track_io
-from diffveh.model import envelope, suspension, tire, vehicle, wheel
+from diffveh.io import presets
+from diffveh.model import balance, envelope, equilibrium, pedals, suspension, tire, vehicle, wheel
 from diffveh.sim import steady_state
 
 G = suspension.GRAVITY_MPS2
@@ -31,7 +32,7 @@ def env(car):
 
 @pytest.fixture(scope="module")
 def windsor():
-    return track_io.load_track("windsor_f463")[0]
+    return diffveh.load_track("windsor_f463")[0]
 
 
 def _resistance(car, v):
@@ -97,7 +98,7 @@ def test_traction_limit_at_low_speed_is_the_driven_axles_grip(car, env):
         return fx_peak - 0.5 * x
 
     x_grip = _bisect(spare, 0.0, 3.0 * float(car.mass) * G)
-    engine, _ = vehicle.full_pedal_forces(car, vehicle.static_state(car, v), smooth=True)
+    engine, _ = pedals.full_pedal_forces(car, equilibrium.static_state(car, v), smooth=True)
     assert float(engine) > x_grip  # first gear has more torque than the tyres can take
     expected = (x_grip - _resistance(car, v)) / float(car.mass)
     assert float(env.max_drive[0, 0]) == pytest.approx(expected, rel=5e-3)
@@ -169,7 +170,7 @@ def test_qss_profile_never_asks_more_than_the_envelope(env, windsor):
 
 
 def test_qss_has_no_speed_cap_and_reaches_the_power_limited_top_speed(car, env):
-    monza = track_io.load_track("Monza")[0]
+    monza = diffveh.load_track("Monza")[0]
     v = sp.envelope_profile(monza, env, 1.0)
     speeds, drive = np.asarray(env.speeds), np.asarray(env.max_drive[:, 0])
     v_top = float(speeds[np.argmax(drive <= 0.0)])  # drag takes all the drive force
@@ -204,7 +205,7 @@ def test_qss_lap_time_gradient_in_aggression_matches_central_differences(env, wi
 
 
 def test_envelope_under_vmap_equals_one_car_at_a_time():
-    cars = [vehicle.with_roll_front_share(presets.default_car(), s) for s in (0.35, 0.7)]
+    cars = [balance.with_roll_front_share(presets.default_car(), s) for s in (0.35, 0.7)]
     stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *cars)
     batch = jax.jit(jax.vmap(lambda c: envelope.envelope(c, SMALL)))(stacked)
     for i, c in enumerate(cars):

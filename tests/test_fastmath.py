@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
+from diffveh.io import tire_sets
 from diffveh.model import tire
 from diffveh.numerics import fastmath as fm
 from diffveh.numerics.safe import smooth_max, smooth_min
@@ -220,7 +221,7 @@ def test_no_unvectorised_ops_reach_xla():
     ):
         assert not _has_trig_ops(fn, *args), fn
     # the tyre's Magic Formula and its peak solver, with their derivatives
-    p = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float32), tire.load_tire_set("S1"))
+    p = jax.tree_util.tree_map(lambda v: jnp.asarray(v, jnp.float32), tire_sets.load_tire_set("S1"))
     fz = jnp.full(4, 4000.0, jnp.float32)
 
     def tyre(alpha):
@@ -357,7 +358,7 @@ def test_vmap_and_jit_agree_with_eager():
 
 def test_magic_formula_matches_exact_transcendentals():
     """tire's fastmath Magic Formula and BCD identity agree with the jnp.arctan/jnp.sin forms."""
-    p = tire.load_tire_set("S1")
+    p = tire_sets.load_tire_set("S1")
     fz = jnp.linspace(0.0, 12.0, 25)  # kN
     bx = jnp.linspace(-40.0, 40.0, 801)[:, None]
 

@@ -22,10 +22,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh.driving import driver as drv
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
-from diffveh.driving import track as T
-from diffveh.io import presets
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import NAMES, current_values
 
@@ -35,9 +34,9 @@ LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 
 def _stadium(straight=60.0, radius=30.0, width=4.0):
     """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    xy = T.stadium_points(straight, radius)
+    xy = centreline.stadium_points(straight, radius)
     n = len(xy)
-    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 def cost_vector(problem, x, car, driver, limits, track=None):
@@ -113,7 +112,7 @@ def check_fd(setup, trk, rel_h, costs, tol=0.02):
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("default")
+    return diffveh.get_preset("default")
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +131,7 @@ def setup(car, tracks):
     # from the slowest limits, would be 60 s: reverse mode pays for every step)
     config = dataclasses.replace(GRAD_CONFIG, t_max=36.0)
     problem = LapProblem.create(tracks[0], car, LIMITS, NAMES, config=config)
-    return Setup(problem, car, drv.make_driver(car), LIMITS)
+    return Setup(problem, car, diffveh.make_driver(car), LIMITS)
 
 
 def test_lap_is_a_valid_base_point(setup, tracks):
@@ -186,12 +185,11 @@ def test_gradients_finite_over_the_box(setup, tracks):
 # ------------------------------------------------------------------------------ full laps
 @pytest.fixture(scope="module")
 def thesis(car):
-    from diffveh.io import track_io
 
-    trk, _ = track_io.load_track("windsor_f463")
+    trk, _ = diffveh.load_track("windsor_f463")
     limits = sp.SpeedProfileParams()
     problem = LapProblem.create(trk, car, limits, NAMES, config=GRAD_CONFIG)
-    return Setup(problem, car, drv.make_driver(car), limits), trk
+    return Setup(problem, car, diffveh.make_driver(car), limits), trk
 
 
 @pytest.mark.slow

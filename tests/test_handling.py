@@ -14,14 +14,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
-from diffveh.driving import track as T
 from diffveh.io import presets
-from diffveh.model import bicycle
+from diffveh.model import balance, bicycle, equilibrium
 from diffveh.model import vehicle as V
 from diffveh.numerics import integrate
-from diffveh.sim import simulate, steady_state
+from diffveh.sim import steady_state
 
 DEG_PER_KN = math.pi / 180.0 / 1000.0
 
@@ -77,13 +78,13 @@ def test_every_lever_towards_understeer_needs_more_steer(lever_turns):
 
 
 def test_weight_split_lever_moves_the_mass_centre_at_fixed_wheelbase(car):
-    p = V.with_weight_front_share(car, 0.45)
+    p = balance.with_weight_front_share(car, 0.45)
     assert float(p.a + p.b) == pytest.approx(float(car.a + car.b), rel=1e-12)
-    assert float(V.weight_front_share(p)) == pytest.approx(0.45, rel=1e-12)
-    d = jax.grad(lambda s: V.with_weight_front_share(car, s).b)(0.5)
+    assert float(balance.weight_front_share(p)) == pytest.approx(0.45, rel=1e-12)
+    d = jax.grad(lambda s: balance.with_weight_front_share(car, s).b)(0.5)
     assert float(d) == pytest.approx(float(car.a + car.b), rel=1e-12)
     with pytest.raises(ValueError, match="weight front share"):
-        V.with_weight_front_share(car, 0.9)
+        balance.with_weight_front_share(car, 0.9)
 
 
 @pytest.mark.slow
@@ -92,7 +93,7 @@ def test_linear_model_matches_the_measured_gradient(name):
     """ISO 4138 constant radius (R = 100 m), discrete-speed method: steady turns at
     a_y = 0.5, 1, 1.5, 2 m/s^2 (20 s each, vmapped); the slope of steer against a_y is
     within 10 % of the bicycle model's gradient, and so is the critical speed."""
-    p = presets.get_preset(name)
+    p = diffveh.get_preset(name)
     ays = np.array([0.5, 1.0, 1.5, 2.0])
     speeds = jnp.asarray(np.sqrt(ays * 100.0))
     _, out, steer = jax.vmap(lambda u: steady_state.hold_circle(p, 100.0, u, duration_s=20.0))(
@@ -120,7 +121,7 @@ def test_linear_model_matches_the_measured_gradient(name):
 def _free_roll_frequency(p, speed, dt=5e-4, duration=3.0):
     """Free roll from an initial roll rate of 0.2 rad/s, no inputs: frequency [Hz] from the
     mean spacing of the first zero crossings of the roll angle."""
-    s0 = dataclasses.replace(V.static_state(p, speed), p=jnp.asarray(0.2))
+    s0 = dataclasses.replace(equilibrium.static_state(p, speed), p=jnp.asarray(0.2))
     c = V.Controls.straight()
     n = round(duration / dt)
     _, phi = jax.jit(
@@ -137,7 +138,7 @@ def _free_roll_frequency(p, speed, dt=5e-4, duration=3.0):
 
 def _textbook_roll_frequency(p, inertia):
     """Damped frequency [Hz] of ``inertia phi'' + c phi' + K phi = 0`` (suspension alone)."""
-    k = sum(float(x) for x in V.roll_stiffness(p))
+    k = sum(float(x) for x in balance.roll_stiffness(p))
     sp_ = p.suspension
     c = 2 * float(sp_.c_damper_front) * (float(sp_.track_front) / 2) ** 2
     c += 2 * float(sp_.c_damper_rear) * (float(sp_.track_rear) / 2) ** 2
@@ -162,7 +163,7 @@ def test_body_rolls_about_the_roll_axis_when_the_tyres_hold_the_roll_centres(car
         compliance_steer_front=zero,
         compliance_steer_rear=zero,
     )
-    h = float(car.h_cg) - float(V.roll_axis_height(car))
+    h = float(car.h_cg) - float(balance.roll_axis_height(car))
     f_axis = _textbook_roll_frequency(car, float(car.i_xx) + float(car.mass) * h * h)
     f_cg = _textbook_roll_frequency(car, float(car.i_xx))
     f = _free_roll_frequency(stiff, 20.0)
@@ -177,18 +178,18 @@ def test_body_rolls_about_the_roll_axis_when_the_tyres_hold_the_roll_centres(car
 
 @pytest.mark.slow
 def test_mirrored_track_gives_a_mirrored_lap(car):
-    xy = T.stadium_points(250.0, 50.0)
+    xy = centreline.stadium_points(250.0, 50.0)
     n = len(xy)
     width = np.full(n, 4.0)
-    ccw = T.process(xy, width, width, correct_widths=False)
+    ccw = centreline.process(xy, width, width, correct_widths=False)
     # Mirror in y: the same circuit, driven clockwise from the mirrored start point.
     mirrored = np.stack([xy[:, 0], -xy[:, 1]], axis=1)
-    cw = T.process(mirrored, width, width, correct_widths=False)
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=5)
+    cw = centreline.process(mirrored, width, width, correct_widths=False)
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=5)
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    d = drv.make_driver(car)
-    a = simulate.simulate_lap(car, d, ccw, limits, cfg)
-    b = simulate.simulate_lap(car, d, cw, limits, cfg)
+    d = diffveh.make_driver(car)
+    a = diffveh.simulate_lap(car, d, ccw, limits, cfg)
+    b = diffveh.simulate_lap(car, d, cw, limits, cfg)
     assert bool(a.completed) and bool(b.completed)
     # Exact mirror symmetry (mirrored tyres, mirrored track): equal to rounding error. Tyre
     # shifts (S_h, S_v) of one sign on all four tyres would break it.
@@ -220,10 +221,10 @@ def test_every_lever_is_a_bounded_differentiable_parameter_of_the_optimiser(car)
     s = space.Space.create(("roll_front_share", *LEVERS), car)
     for name, lo, hi in zip(s.names, s.lo, s.hi, strict=True):
         assert lo < hi, name
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     limits = sp.SpeedProfileParams()
     values = space.current_values(car, d, limits, s.names)
-    assert values["weight_front_share"] == pytest.approx(float(V.weight_front_share(car)))
+    assert values["weight_front_share"] == pytest.approx(float(balance.weight_front_share(car)))
 
     def k_us(x):
         new_car, new_drv, _ = space.apply(dict(zip(s.names, x, strict=True)), car, d, limits)

@@ -8,11 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
-from diffveh.driving import track as T
-from diffveh.io import presets, track_io
-from diffveh.sim import simulate
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import current_values
 
@@ -25,14 +24,14 @@ RMS_OFFSET_BEFORE_M = 0.13269506774940326
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("understeer")
+    return diffveh.get_preset("understeer")
 
 
 @pytest.fixture(scope="module")
 def stadium():
-    xy = T.stadium_points(60.0, 30.0)
+    xy = centreline.stadium_points(60.0, 30.0)
     n = len(xy)
-    return T.process(xy, np.full(n, 4.0), np.full(n, 4.0), correct_widths=False)
+    return centreline.process(xy, np.full(n, 4.0), np.full(n, 4.0), correct_widths=False)
 
 
 def test_delay_gradient_matches_central_differences(car, stadium):
@@ -43,7 +42,7 @@ def test_delay_gradient_matches_central_differences(car, stadium):
     names = ("reaction_delay_s", "steer_lag_s")
     config = dataclasses.replace(GRAD_CONFIG, t_max=30.0)
     problem = LapProblem.create(stadium, car, LIMITS, names, config=config)
-    d = drv.make_driver(car, profile="expert", reaction_delay_s=0.1211, steer_lag_s=0.05)
+    d = diffveh.make_driver(car, profile="expert", reaction_delay_s=0.1211, steer_lag_s=0.05)
     x0 = jnp.array([current_values(car, d, LIMITS, names)[n] for n in names])
 
     def costs(x):
@@ -68,11 +67,11 @@ def test_delay_gradient_matches_central_differences(car, stadium):
 
 @pytest.mark.slow
 def test_zero_delay_reproduces_the_laps_before_the_human_driver(car):
-    trk, _ = track_io.load_track("windsor_f463")
+    trk, _ = diffveh.load_track("windsor_f463")
     # the settings of those laps: 10 cold jacking passes (the warm-started default gives the
     # same lap within 1 ms, tests/test_lap_regression.py, but not to 1e-9 s)
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", jacking_passes=None)
-    res = simulate.simulate_lap(car, drv.make_driver(car, profile="machine"), trk, None, cfg)
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", jacking_passes=None)
+    res = diffveh.simulate_lap(car, diffveh.make_driver(car, profile="machine"), trk, None, cfg)
     assert float(res.lap_time) == pytest.approx(LAP_TIME_BEFORE_S, abs=1e-9)
     assert float(res.rms_offset) == pytest.approx(RMS_OFFSET_BEFORE_M, rel=1e-9)
 
@@ -86,19 +85,19 @@ def test_a_quarter_second_delay_worsens_tracking_on_the_thesis_course(car):
     (The RMS offset at those low gains *falls* with the delay, 0.84 -> 0.72 m: the preview's
     mean curvature anticipates a curve by about half the look-ahead and a delay re-times it;
     docs/driver.md.)"""
-    trk, _ = track_io.load_track("windsor_f463")
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    trk, _ = diffveh.load_track("windsor_f463")
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
     limits = sp.SpeedProfileParams()
-    n = simulate.n_steps_for(trk, cfg, limits)
+    n = diffveh.n_steps_for(trk, cfg, limits)
     slow = drv.PROFILES["average"]["gains"]["heilmeier"]
     drivers = [
-        drv.make_driver(car, profile="machine"),
-        drv.make_driver(car, profile="machine", reaction_delay_s=0.25),
-        drv.make_driver(car, profile="machine", **slow),
-        drv.make_driver(car, profile="machine", reaction_delay_s=0.25, **slow),
+        diffveh.make_driver(car, profile="machine"),
+        diffveh.make_driver(car, profile="machine", reaction_delay_s=0.25),
+        diffveh.make_driver(car, profile="machine", **slow),
+        diffveh.make_driver(car, profile="machine", reaction_delay_s=0.25, **slow),
     ]
     stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *drivers)
-    lap = jax.jit(jax.vmap(lambda d: simulate._simulate(car, d, trk, limits, cfg, n)))
+    lap = jax.jit(jax.vmap(lambda d: diffveh.lap_function(trk, cfg, n)(car, d, limits)))
     res = lap(stacked)
     ok = np.asarray(res.completed) & ~np.asarray(res.off_track) & ~np.asarray(res.spun)
     rms, peak = np.asarray(res.rms_offset), np.asarray(res.max_abs_offset)
@@ -108,10 +107,10 @@ def test_a_quarter_second_delay_worsens_tracking_on_the_thesis_course(car):
 
 
 def test_a_new_delay_does_not_recompile(car, stadium):
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=30.0)
-    f = jax.jit(simulate.lap_function(stadium, cfg, simulate.n_steps_for(stadium, cfg)))
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=30.0)
+    f = jax.jit(diffveh.lap_function(stadium, cfg, diffveh.n_steps_for(stadium, cfg)))
     for tau in (0.0, 0.1, 0.27):
-        jax.block_until_ready(f(car, drv.make_driver(car, reaction_delay_s=tau), LIMITS))
+        jax.block_until_ready(f(car, diffveh.make_driver(car, reaction_delay_s=tau), LIMITS))
     assert f._cache_size() == 1
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from diffveh.io import presets
+from diffveh.model import equilibrium, pedals
 from diffveh.model import vehicle as V
 from diffveh.numerics import integrate
 
@@ -83,7 +84,7 @@ _TEN_S = _manoeuvre(0.04, 0.3, 200.0)
 @functools.partial(jax.jit, static_argnames=("rhs", "method"))
 def _run(rhs, dt, n, method):
     """n fixed steps; n is traced (fori_loop -> while) so that each method compiles once."""
-    y0 = V.static_state(_CAR, 20.0)
+    y0 = equilibrium.static_state(_CAR, 20.0)
     return jax.lax.fori_loop(0, n, lambda k, y: integrate.step(rhs, y, k * dt, dt, method), y0)
 
 
@@ -121,7 +122,7 @@ def test_default_step_is_converged_on_a_ten_second_manoeuvre():
     manoeuvre by < 1e-6 m in position, < 1e-8 m/s in speed and < 1e-9 rad in the angles
     (measured with relaxed tyre slips: 2e-11 m, 4e-12 m/s, 1e-13 rad). The cheap scheme
     (Heun) at 2 ms stays within 1e-3 m (measured 3e-5 m) of it."""
-    cfg = integrate.DEFAULT_VEHICLE_CONFIG
+    cfg = integrate.REFERENCE_CONFIG
     assert cfg.method == "rk4" and cfg.dt == pytest.approx(1e-3)
     n = round(10.0 / cfg.dt)
     y1 = _run(_TEN_S, cfg.dt, n, cfg.method)
@@ -137,13 +138,13 @@ def test_default_step_is_converged_on_a_ten_second_manoeuvre():
 
 def _launch(y, t):
     """Standing start at 30 % throttle through the powertrain (gear by speed)."""
-    c = V.controls_from_pedals(_CAR, y, 0.0, 0.3)
+    c = pedals.controls_from_pedals(_CAR, y, 0.0, 0.3)
     return V.derivatives(y, c, _CAR)
 
 
 @functools.partial(jax.jit, static_argnames=("method",))
 def _run_from_rest(dt, n, method):
-    y0 = V.static_state(_CAR, 0.0)
+    y0 = equilibrium.static_state(_CAR, 0.0)
     return jax.lax.fori_loop(0, n, lambda k, y: integrate.step(_launch, y, k * dt, dt, method), y0)
 
 

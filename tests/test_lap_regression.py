@@ -21,13 +21,14 @@ CHILD = r"""
 import dataclasses, json, sys
 import jax
 jax.config.update("jax_enable_x64", sys.argv[1] == "float64")
+import diffveh
 from diffveh.driving import driver
 from diffveh.io import presets, track_io
 from diffveh.sim import simulate
 from diffveh.driving import speed_profile as sp
-car = presets.get_preset("default")
-drv = driver.make_driver(car)
-base = simulate.SimConfig(dt=2e-3, method="euler")
+car = diffveh.get_preset("default")
+drv = diffveh.make_driver(car)
+base = diffveh.SimConfig(dt=2e-3, method="euler")
 configs = {
     "reference": dataclasses.replace(base, jacking_passes=None, early_exit=False),
     "default": base,
@@ -35,9 +36,9 @@ configs = {
 }
 out = {}
 for name in ("windsor_f463", "Monza"):
-    trk, _ = track_io.load_track(name)
+    trk, _ = diffveh.load_track(name)
     for key, cfg in configs.items():
-        r = simulate.simulate_lap(car, drv, trk, sp.SpeedProfileParams(), cfg)
+        r = diffveh.simulate_lap(car, drv, trk, sp.SpeedProfileParams(), cfg)
         out[f"{name}/{key}"] = [float(r.lap_time), float(r.rms_offset), bool(r.completed)]
 print(json.dumps(out))
 """

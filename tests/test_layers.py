@@ -116,3 +116,20 @@ def test_the_check_sees_a_violation(tmp_path):
     deps = imports_of(bad)
     assert "diffveh.sim.simulate" in deps
     assert _layer("diffveh.sim.simulate") > _layer("diffveh.model.tire")
+
+
+#: "~400 lines": a module up to this length needs no reason.
+LONG_MODULE_LINES = 430
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: _module_name(p))
+def test_a_long_module_says_why(path):
+    """A library module over ~400 lines states why in its docstring (the issue's rule)."""
+    text = path.read_text(encoding="utf-8")
+    n = text.count("\n")
+    if n <= LONG_MODULE_LINES:
+        return
+    doc = ast.get_docstring(ast.parse(text)) or ""
+    assert "longer than 400 lines" in " ".join(doc.split()), (
+        f"{_module_name(path)} has {n} lines and no 'Why this module is longer than 400 lines'"
+    )

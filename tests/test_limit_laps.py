@@ -7,16 +7,16 @@ import jax
 import numpy as np
 import pytest
 
+import diffveh
 from diffveh import cli
-from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
-from diffveh.io import presets, track_io
-from diffveh.model import envelope, vehicle
-from diffveh.sim import batch, simulate
+from diffveh.io import presets
+from diffveh.model import balance, envelope
+from diffveh.sim import batch
 
 pytestmark = pytest.mark.slow
 
-CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+CONFIG = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
 
 
 @pytest.fixture(scope="module")
@@ -30,15 +30,15 @@ def env(car):
 
 
 def _lap(car, env, track, driver):
-    n = simulate.n_steps_for(track, CONFIG, env, driver.aggression)
-    return jax.jit(simulate.lap_function(track, CONFIG, n))(car, driver, env)
+    n = diffveh.n_steps_for(track, CONFIG, env, driver.aggression)
+    return jax.jit(diffveh.lap_function(track, CONFIG, n))(car, driver, env)
 
 
 @pytest.mark.parametrize("name", ["Norisring", "windsor_f463"])
 def test_limit_driver_at_aggression_1_stays_on_track_within_3_percent_of_its_qss(car, env, name):
-    track, _ = track_io.load_track(name)
+    track, _ = diffveh.load_track(name)
     qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, env, 1.0)))
-    res = _lap(car, env, track, drv.make_driver(car, profile="limit"))
+    res = _lap(car, env, track, diffveh.make_driver(car, profile="limit"))
     assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
     # never faster than its own QSS (the closed loop cannot beat the envelope) ...
     assert float(res.lap_time) > qss
@@ -52,23 +52,23 @@ def test_lap_command_drives_on_the_envelope(capsys, car, env):
     assert code == 0
     assert out["speed_profile"] == "envelope" and out["aggression"] == 0.95
     assert out["speed_law"] == "feedforward"
-    track, _ = track_io.load_track("windsor_f463")
+    track, _ = diffveh.load_track("windsor_f463")
     qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, env, 0.95)))
     assert out["profile_lap_time_s"] == pytest.approx(qss, abs=1e-3)
     assert qss < out["lap_time_s"] < 1.03 * qss and not out["off_track"]
 
 
 def test_sweep_on_the_envelope_gives_each_setup_its_own_target(car):
-    track, _ = track_io.load_track("windsor_f463")
+    track, _ = diffveh.load_track("windsor_f463")
     rows = batch.sweep(
         track,
         car,
         {"roll_front_share": [0.4, 0.6]},
-        driver=drv.make_driver(car, profile="limit", aggression=0.9),
+        driver=diffveh.make_driver(car, profile="limit", aggression=0.9),
         envelope_config=envelope.EnvelopeConfig(),
     )
     for row in rows:
-        one = envelope.cached_envelope(vehicle.with_roll_front_share(car, row["roll_front_share"]))
+        one = envelope.cached_envelope(balance.with_roll_front_share(car, row["roll_front_share"]))
         qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, one, 0.9)))
         assert row["profile_lap_time_s"] == pytest.approx(qss, abs=1e-3)
         assert row["completed"] and not row["off_track"]

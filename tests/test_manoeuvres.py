@@ -15,7 +15,7 @@ import pytest
 from diffveh import cli
 from diffveh.io import presets
 from diffveh.model import bicycle, suspension, tire
-from diffveh.sim import manoeuvres
+from diffveh.sim import manoeuvres, sine_steer
 
 G = suspension.GRAVITY_MPS2
 SMALL_STEER = 0.01  # [rad] ~0.6 deg: ~1 m/s^2 at 20 m/s, well inside the linear range
@@ -108,9 +108,9 @@ def test_sine_steer_low_frequency_is_quasi_steady_and_lag_grows(step, sines):
 def test_sine_fit_recovers_amplitude_and_phase():
     t = np.linspace(0.0, 2.0, 401)[:-1]
     w = 2 * np.pi * 1.5
-    amp, phase, resid = manoeuvres._sine_fit(t, 3.0 * np.sin(w * t - 0.4) + 0.2, w)
+    amp, phase, resid = sine_steer._sine_fit(t, 3.0 * np.sin(w * t - 0.4) + 0.2, w)
     assert amp == pytest.approx(3.0) and phase == pytest.approx(-0.4) and resid < 1e-12
-    assert manoeuvres._wrap_deg(math.radians(190.0)) == pytest.approx(-170.0)
+    assert sine_steer._wrap_deg(math.radians(190.0)) == pytest.approx(-170.0)
 
 
 # --------------------------------------------------------------------------------------------

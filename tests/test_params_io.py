@@ -10,8 +10,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh.io import params_io, presets
-from diffveh.model import tire
+import diffveh
+from diffveh.io import params_io, presets, tire_sets
+from diffveh.model import balance, equilibrium
 from diffveh.model import vehicle as V
 
 
@@ -22,12 +23,12 @@ def _assert_same(p, q, rtol=1e-12):
 
 @pytest.mark.parametrize("name", ["default", "understeer", "oversteer"])
 def test_round_trip(tmp_path, name):
-    p = presets.get_preset(name)
+    p = diffveh.get_preset(name)
     written = params_io.save_vehicle_toml(p, tmp_path / "car.toml")
     assert written == tmp_path / "car.toml"
     q = params_io.load_vehicle_toml(written)
     _assert_same(p, q)
-    assert float(V.roll_front_share(q)) == pytest.approx(float(V.roll_front_share(p)))
+    assert float(balance.roll_front_share(q)) == pytest.approx(float(balance.roll_front_share(p)))
 
 
 def test_save_never_overwrites(tmp_path):
@@ -60,7 +61,7 @@ def test_partial_file_overrides_a_preset(tmp_path):
     p = params_io.load_vehicle_toml(path)
     base = presets.understeer_car()
     assert float(p.mass) == 1400.0 and float(p.h_cg) == 0.5
-    assert float(V.roll_front_share(p)) == pytest.approx(0.6)
+    assert float(balance.roll_front_share(p)) == pytest.approx(0.6)
     tp, base_tp = p.wheels.tire, base.wheels.tire
     assert float(tp.a3) == 1700.0 and float(tp.a4) == float(base_tp.a4)
     assert float(p.powertrain.engine_min_speed) == pytest.approx(1200 * 2 * math.pi / 60)
@@ -75,7 +76,7 @@ def test_other_tire_set_by_name(tmp_path):
     path = tmp_path / "s2.toml"
     path.write_text('tire_set = "S2"\n')
     p = params_io.load_vehicle_toml(path)
-    assert float(p.wheels.tire.a3) == float(tire.load_tire_set("S2").a3)
+    assert float(p.wheels.tire.a3) == float(tire_sets.load_tire_set("S2").a3)
     saved = params_io.save_vehicle_toml(p, tmp_path / "s2_out.toml").read_text()
     assert 'tire_set = "S2"' in saved
 
@@ -150,8 +151,8 @@ def test_loaded_parameters_are_a_usable_pytree(tmp_path):
     path.write_text("mass_kg = 1300\n")
     p = params_io.load_vehicle_toml(path)
     q = dataclasses.replace(presets.default_car(), mass=jnp.asarray(1300.0))
-    ds_p = V.derivatives(V.static_state(p, 10.0), V.Controls.straight(0.01), p)
-    ds_q = V.derivatives(V.static_state(q, 10.0), V.Controls.straight(0.01), q)
+    ds_p = V.derivatives(equilibrium.static_state(p, 10.0), V.Controls.straight(0.01), p)
+    ds_q = V.derivatives(equilibrium.static_state(q, 10.0), V.Controls.straight(0.01), q)
     _assert_same(ds_p, ds_q)
 
 

@@ -12,9 +12,8 @@ import numpy as np
 import pytest
 
 from diffveh.io import presets
-from diffveh.model import brakes
+from diffveh.model import brakes, pedals
 from diffveh.model import powertrain as pt
-from diffveh.model import vehicle as V
 
 RPM = pt.RPM_TO_RAD_S
 
@@ -138,17 +137,17 @@ def test_brake_torque_bias(car):
 
 def test_pedal_mapping(car):
     omega = jnp.full(4, 20.0 / 0.344)
-    drive, brake = V.pedal_torques(car, 0.4, omega, 20.0)
+    drive, brake = pedals.pedal_torques(car, 0.4, omega, 20.0)
     assert float(brake.sum()) == 0.0 and float(drive.sum()) > 0.0
-    drive, brake = V.pedal_torques(car, -0.4, omega, 20.0)
+    drive, brake = pedals.pedal_torques(car, -0.4, omega, 20.0)
     assert float(drive.sum()) == 0.0
     assert float(brake.sum()) == pytest.approx(0.4 * 5000.0)
     # Smooth version: outside the pedal blend (|t| >= PEDAL_BLEND) the split is exact (the
     # gear choice is the smooth one: compare with the smooth-gear drive torque).
-    d_s, b_s = V.pedal_torques(car, -0.4, omega, 20.0, smooth=True)
+    d_s, b_s = pedals.pedal_torques(car, -0.4, omega, 20.0, smooth=True)
     assert float(b_s.sum()) == pytest.approx(2000.0, rel=1e-12)
     assert float(d_s.sum()) == 0.0  # never throttle and brake at once
-    d_s, b_s = V.pedal_torques(car, 0.4, omega, 20.0, smooth=True)
+    d_s, b_s = pedals.pedal_torques(car, 0.4, omega, 20.0, smooth=True)
     r = car.wheels.wheel_radius
     d_ref = pt.drive_torques(car.powertrain, r, 0.4, omega, 20.0, smooth=True)
     assert float(b_s.sum()) == 0.0
@@ -163,5 +162,5 @@ def test_explicit_gear(car, ptp, radius):
         assert tau.sum() == pytest.approx(per_gear[g])
     # First gear at 20 m/s is past the rev limit (and its soft-cut band): no torque.
     assert per_gear[0] == 0.0 and per_gear[1] > per_gear[2] > 0
-    drive, _ = V.pedal_torques(car, 1.0, omega, 20.0, gear=2)
+    drive, _ = pedals.pedal_torques(car, 1.0, omega, 20.0, gear=2)
     assert float(drive.sum()) == pytest.approx(per_gear[2])

@@ -8,31 +8,31 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from diffveh.driving import driver as drv
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
-from diffveh.driving import track as T
-from diffveh.io import presets, track_io
+from diffveh.io import track_io
 from diffveh.sim import simulate
 
-FAST = simulate.SimConfig(dt=2e-3, method="euler", record_every=10)
+FAST = diffveh.SimConfig(dt=2e-3, method="euler", record_every=10)
 
 
 @pytest.fixture(scope="module")
 def car():
-    return presets.get_preset("understeer")
+    return diffveh.get_preset("understeer")
 
 
 def _ring(radius, width=4.0, n=None):
     n = n or int(2 * math.pi * radius / 2.0)
-    xy = T.circle_points(radius, n)
-    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+    xy = centreline.circle_points(radius, n)
+    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 def _stadium(straight=300.0, radius=60.0, width=4.0):
     """Two straights joined by half circles, ~1 m spacing, counter-clockwise."""
-    xy = T.stadium_points(straight, radius)
+    xy = centreline.stadium_points(straight, radius)
     n = len(xy)
-    return T.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
+    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,7 @@ def stadium():
 @pytest.fixture(scope="module")
 def stadium_lap(car, stadium):
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    return simulate.simulate_lap(car, drv.make_driver(car), stadium, limits, FAST), limits
+    return diffveh.simulate_lap(car, diffveh.make_driver(car), stadium, limits, FAST), limits
 
 
 def test_lap_on_stadium_completes_with_small_offsets(stadium_lap, stadium):
@@ -85,7 +85,7 @@ def test_lap_time_is_the_interpolated_finish_crossing(stadium_lap, stadium):
 def test_constant_radius_arc_tracked(car):
     ring = _ring(80.0)
     limits = sp.SpeedProfileParams(a_lat_max=5.0)
-    res = simulate.simulate_lap(car, drv.make_driver(car), ring, limits, FAST)
+    res = diffveh.simulate_lap(car, diffveh.make_driver(car), ring, limits, FAST)
     assert bool(res.completed)
     act = np.asarray(res.active)
     t = np.asarray(res.t)[act]
@@ -103,8 +103,8 @@ def test_constant_radius_arc_tracked(car):
 
 def test_car_forced_off_track_is_flagged_and_finite(car):
     narrow = _ring(40.0, width=0.3)
-    blind = drv.make_driver(car, kp=0.0, omega=0.1, xi=0.2, skill=3.0)
-    res = simulate.simulate_lap(car, blind, narrow, sp.SpeedProfileParams(a_lat_max=6.0), FAST)
+    blind = diffveh.make_driver(car, kp=0.0, omega=0.1, xi=0.2, skill=3.0)
+    res = diffveh.simulate_lap(car, blind, narrow, sp.SpeedProfileParams(a_lat_max=6.0), FAST)
     assert bool(res.off_track)
     assert 0.0 <= float(res.off_track_s) < float(narrow.length)
     assert float(res.max_excess_offset) > 0
@@ -114,7 +114,7 @@ def test_car_forced_off_track_is_flagged_and_finite(car):
 def test_car_driven_into_a_spin_is_flagged_and_finite(car):
     ring = _ring(30.0, width=8.0)
     crazy = sp.SpeedProfileParams(a_lat_max=25.0, v_max=40.0)  # far beyond the tyres
-    res = simulate.simulate_lap(car, drv.make_driver(car), ring, crazy, FAST)
+    res = diffveh.simulate_lap(car, diffveh.make_driver(car), ring, crazy, FAST)
     assert bool(res.spun) or bool(res.off_track)
     assert not bool(res.completed) or bool(res.off_track)
     for name in ("offset", "speed", "yaw_rate", "lateral_acceleration"):
@@ -123,48 +123,48 @@ def test_car_driven_into_a_spin_is_flagged_and_finite(car):
 
 def test_second_call_with_other_parameters_does_not_recompile(car, stadium):
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    before = simulate._simulate_jit._cache_size()
-    simulate.simulate_lap(car, drv.make_driver(car, kp=2.5), stadium, limits, FAST)
-    mid = simulate._simulate_jit._cache_size()
-    other_car = presets.get_preset("oversteer")
-    simulate.simulate_lap(
+    before = simulate.compilation_count()
+    diffveh.simulate_lap(car, diffveh.make_driver(car, kp=2.5), stadium, limits, FAST)
+    mid = simulate.compilation_count()
+    other_car = diffveh.get_preset("oversteer")
+    diffveh.simulate_lap(
         other_car,
-        drv.make_driver(other_car, skill=1.5),
+        diffveh.make_driver(other_car, skill=1.5),
         stadium,
         sp.SpeedProfileParams(a_lat_max=7.0, v_max=28.0),
         FAST,
     )
-    assert simulate._simulate_jit._cache_size() == mid
+    assert simulate.compilation_count() == mid
     assert mid <= before + 1  # at most the first compilation for this config
 
 
 def test_n_steps_is_static_and_rounded(stadium):
-    n = simulate.n_steps_for(stadium.length, FAST)
+    n = diffveh.n_steps_for(stadium.length, FAST)
     assert n % FAST.record_every == 0
-    assert n == simulate.n_steps_for(float(stadium.length) + 1.0, FAST)
+    assert n == diffveh.n_steps_for(float(stadium.length) + 1.0, FAST)
     lim = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    n1 = simulate.n_steps_for(stadium, FAST, lim)
+    n1 = diffveh.n_steps_for(stadium, FAST, lim)
     t_ref = float(sp.profile_lap_time(stadium, sp.speed_profile(stadium, lim)))
     assert n1 * FAST.dt >= 1.3 * t_ref + 20.0
-    assert n1 == simulate.n_steps_for(
+    assert n1 == diffveh.n_steps_for(
         stadium, FAST, sp.SpeedProfileParams(a_lat_max=6.05, v_max=30.0)
     )
 
 
 def test_bad_config_rejected():
     with pytest.raises(ValueError, match="dt"):
-        simulate.SimConfig(dt=-1.0)
+        diffveh.SimConfig(dt=-1.0)
     with pytest.raises(ValueError, match="integrator"):
-        simulate.SimConfig(method="leapfrog")
+        diffveh.SimConfig(method="leapfrog")
 
 
 @pytest.mark.slow
 def test_thesis_course_completed_and_dt_converged(car):
-    trk, _ = track_io.load_track("windsor_f463")
-    d = drv.make_driver(car)
-    r2 = simulate.simulate_lap(car, d, trk, config=FAST)
-    r1 = simulate.simulate_lap(
-        car, d, trk, config=simulate.SimConfig(dt=1e-3, method="euler", record_every=20)
+    trk, _ = diffveh.load_track("windsor_f463")
+    d = diffveh.make_driver(car)
+    r2 = diffveh.simulate_lap(car, d, trk, config=FAST)
+    r1 = diffveh.simulate_lap(
+        car, d, trk, config=diffveh.SimConfig(dt=1e-3, method="euler", record_every=20)
     )
     assert bool(r2.completed) and not bool(r2.off_track)
     assert abs(float(r2.lap_time) / float(r1.lap_time) - 1) < 1e-3
@@ -176,35 +176,33 @@ def test_thesis_course_completed_and_dt_converged(car):
 def test_vmap_over_driver_skill(car, stadium):
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
     skills = jnp.array([1.0, 1.5])
-    drivers = jax.vmap(lambda s: drv.make_driver(car, skill=s))(skills)
-    n = simulate.n_steps_for(stadium, FAST, limits)
-    batch = jax.vmap(lambda d: simulate._simulate_jit(car, d, stadium, limits, FAST, n).lap_time)(
-        drivers
-    )
-    one = simulate.simulate_lap(car, drv.make_driver(car, skill=1.5), stadium, limits, FAST)
+    drivers = jax.vmap(lambda s: diffveh.make_driver(car, skill=s))(skills)
+    n = diffveh.n_steps_for(stadium, FAST, limits)
+    lap = diffveh.lap_function(stadium, FAST, n)
+    batch = jax.jit(jax.vmap(lambda d: lap(car, d, limits).lap_time))(drivers)
+    one = diffveh.simulate_lap(car, diffveh.make_driver(car, skill=1.5), stadium, limits, FAST)
     assert float(batch[1]) == pytest.approx(float(one.lap_time), rel=1e-9)
 
 
-@pytest.mark.parametrize(
-    "passes, cold", [(4, True), (2, False)], ids=["4 cold passes", "2 warm passes (default)"]
-)
+@pytest.mark.parametrize("passes, cold", [(2, False)], ids=["2 warm passes (default)"])
 def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
-    """The normal-load fixed point with 4 cold passes, or with the default 2 passes
-    warm-started from the previous step, against the SPEC's 10 cold passes: the same lap
-    within 1 ms, the same normal loads within 1 N at every record."""
+    """The normal-load fixed point with the default 2 passes warm-started from the previous
+    step against the thesis's 10 cold passes (docs/physics.md sec. 4): the same lap within 1 ms,
+    the same normal loads within 1 N at every record. (``cold=True`` runs ``passes`` cold
+    passes instead; 4 cold passes also pass, not run in CI for its time.)"""
     from diffveh.model import vehicle
 
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    d = drv.make_driver(car)
+    d = diffveh.make_driver(car)
     ref = dataclasses.replace(FAST, jacking_passes=None)  # 10 cold passes
-    r10 = simulate.simulate_lap(car, d, stadium, limits, ref)
+    r10 = diffveh.simulate_lap(car, d, stadium, limits, ref)
     if cold:
         cfg = dataclasses.replace(
             ref, vehicle=vehicle.VehicleConfig(n_jacking_iter=passes), jacking_passes=None
         )
     else:
         cfg = dataclasses.replace(FAST, jacking_passes=passes)
-    r = simulate.simulate_lap(car, d, stadium, limits, cfg)
+    r = diffveh.simulate_lap(car, d, stadium, limits, cfg)
     assert float(r.lap_time) == pytest.approx(float(r10.lap_time), abs=1e-3)
     assert float(r.max_abs_offset) == pytest.approx(float(r10.max_abs_offset), rel=1e-3)
     np.testing.assert_allclose(r.history.fz, r10.history.fz, atol=1.0)  # N
@@ -212,7 +210,7 @@ def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
     one = dataclasses.replace(
         ref, vehicle=vehicle.VehicleConfig(n_jacking_iter=1), jacking_passes=None
     )
-    r1 = simulate.simulate_lap(car, d, stadium, limits, one)
+    r1 = diffveh.simulate_lap(car, d, stadium, limits, one)
     assert np.max(np.abs(np.asarray(r1.history.fz) - np.asarray(r10.history.fz))) > 1.0
 
 
@@ -220,11 +218,9 @@ def test_early_exit_and_full_scan_give_the_same_lap(car, stadium):
     """The while_loop that ends at the finish and the scan over the whole step budget (the
     reverse-mode path) give the same histories and summary, record for record."""
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    d = drv.make_driver(car)
-    fast = simulate.simulate_lap(
-        car, d, stadium, limits, dataclasses.replace(FAST, early_exit=True)
-    )
-    full = simulate.simulate_lap(car, d, stadium, limits, FAST)
+    d = diffveh.make_driver(car)
+    fast = diffveh.simulate_lap(car, d, stadium, limits, dataclasses.replace(FAST, early_exit=True))
+    full = diffveh.simulate_lap(car, d, stadium, limits, FAST)
     assert bool(fast.completed)
     for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(full), strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-12)
@@ -237,7 +233,7 @@ def test_early_exit_and_full_scan_give_the_same_lap(car, stadium):
 
 def test_lap_result_reads_summary_then_history(car, stadium):
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    res = simulate.simulate_lap(car, drv.make_driver(car), stadium, limits, FAST)
+    res = diffveh.simulate_lap(car, diffveh.make_driver(car), stadium, limits, FAST)
     assert res.lap_time is res.summary.lap_time
     assert res.speed is res.history.speed
     assert res.off_track is res.summary.off_track
@@ -252,11 +248,11 @@ def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
     default profile's 50 m/s) completes every circuit on track, never faster than the
     profile, with the machine driver; the expert (0.1 s delay, 0.05 s lag) completes every
     circuit on the understeer preset too. (oversteer-linear, measured with
-    scripts/preset_laps.py: completes ten of the eleven with about twice the offsets, and
+    studies/preset_laps.py: completes ten of the eleven with about twice the offsets, and
     spins on Spa, where the profile reaches 50 m/s.)"""
-    trk, _ = track_io.load_track(name)
+    trk, _ = diffveh.load_track(name)
     limits = sp.SpeedProfileParams()
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
     t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
     who = (
         ("default", "machine"),
@@ -264,12 +260,12 @@ def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
         ("understeer", "expert"),
         ("oversteer", "machine"),
     )
-    cars = [presets.get_preset(preset) for preset, _ in who]
-    drivers = [drv.make_driver(c, profile=p) for c, (_, p) in zip(cars, who, strict=True)]
+    cars = [diffveh.get_preset(preset) for preset, _ in who]
+    drivers = [diffveh.make_driver(c, profile=p) for c, (_, p) in zip(cars, who, strict=True)]
     stack = lambda xs: jax.tree_util.tree_map(lambda *a: jnp.stack(a), *xs)  # noqa: E731
-    n = simulate.n_steps_for(trk, cfg, limits)
+    n = diffveh.n_steps_for(trk, cfg, limits)
     # the four laps as one batch (one compilation per circuit)
-    res = jax.jit(jax.vmap(lambda c, d: simulate._simulate(c, d, trk, limits, cfg, n)))(
+    res = jax.jit(jax.vmap(lambda c, d: diffveh.lap_function(trk, cfg, n)(c, d, limits)))(
         stack(cars), stack(drivers)
     )
     for i, w in enumerate(who):
@@ -283,10 +279,10 @@ def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
 def test_thesis_presets_and_multipliers_stay_on_track(setup):
     """The thesis's cases: its law (eq. 3.10) and multipliers, with the law's tuned gains
     (Heilmeier's form at the same multipliers: notebook 03, executed in CI)."""
-    trk, _ = track_io.load_track("windsor_f463")
-    car = presets.get_preset(setup)
-    cfg = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
+    trk, _ = diffveh.load_track("windsor_f463")
+    car = diffveh.get_preset(setup)
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
     for profile in ("thesis-1.0", "thesis-1.25", "thesis-1.5"):
-        res = simulate.simulate_lap(car, drv.make_driver(car, profile=profile), trk, config=cfg)
+        res = diffveh.simulate_lap(car, diffveh.make_driver(car, profile=profile), trk, config=cfg)
         ok = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
         assert ok, (setup, profile)

@@ -14,9 +14,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import diffveh
 from diffveh.io import presets
+from diffveh.model import pedals
 from diffveh.model import powertrain as pt
-from diffveh.model import vehicle as V
 
 RPM = pt.RPM_TO_RAD_S
 
@@ -170,7 +171,7 @@ def test_gradients_finite_everywhere(ptp):
 
 
 def test_pedal_ramp_is_c1_and_exact_outside_the_blend():
-    w = V.PEDAL_BLEND
+    w = pedals.PEDAL_BLEND
     assert 0.02 <= w <= 0.05  # sized by the actuators' free travel, not by numerics
     t = np.linspace(-1.0, 1.0, 4001)
     r = np.asarray(pt.pedal_ramp(t, w))
@@ -186,11 +187,11 @@ def test_pedal_ramp_is_c1_and_exact_outside_the_blend():
 
 
 def test_smooth_pedal_split(car):
-    w = V.PEDAL_BLEND
+    w = pedals.PEDAL_BLEND
     omega = jnp.full(4, 20.0 / 0.344)
 
     def sums(t):
-        drive, brake = V.pedal_torques(car, t, omega, 20.0, smooth=True)
+        drive, brake = pedals.pedal_torques(car, t, omega, 20.0, smooth=True)
         return jnp.stack([drive.sum(), brake.sum()])
 
     ts = jnp.linspace(-1.0, 1.0, 2001)
@@ -215,15 +216,14 @@ def test_smooth_pedal_split(car):
 
 @pytest.fixture(scope="module")
 def lap_setup():
-    from diffveh.driving import driver as drv
     from diffveh.driving import speed_profile as sp
-    from diffveh.io import params_io, track_io
+    from diffveh.io import params_io
     from optimise import space
     from optimise.problem import LapProblem
 
-    trk, _ = track_io.load_track("windsor_f463")
+    trk, _ = diffveh.load_track("windsor_f463")
     car = params_io.get_vehicle("default")
-    driver = drv.make_driver(car)
+    driver = diffveh.make_driver(car)
     limits = sp.SpeedProfileParams()
     prob = LapProblem.create(trk, car, limits, space.NAMES)
     x0 = np.array([space.current_values(car, driver, limits)[n] for n in space.NAMES])

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
+import diffveh
 from diffveh import cli
 from diffveh.io import presets
-from diffveh.model import bicycle, suspension
-from diffveh.model import vehicle as V
+from diffveh.model import balance, bicycle, suspension
 from diffveh.sim import steady_state
 
 G = suspension.GRAVITY_MPS2
@@ -43,7 +43,7 @@ def test_bicycle_model_from_first_principles():
     cr = cr_t / (1 - cr_t * float(st.compliance_steer_rear))
     got_f, got_r = (float(x) for x in bicycle.axle_cornering_stiffness(p))
     assert got_f == pytest.approx(cf, rel=1e-7) and got_r == pytest.approx(cr, rel=1e-7)
-    k_phi = sum(float(k) for k in V.roll_stiffness(p))
+    k_phi = sum(float(k) for k in balance.roll_stiffness(p))
     h_r = (float(sp.h_rc_front) * b + float(sp.h_rc_rear) * a) / L
     roll_gradient = m * (float(p.h_cg) - h_r) / k_phi  # rad per m/s^2
     eps = float(st.roll_steer_front) + float(st.roll_steer_rear)
@@ -59,7 +59,7 @@ def test_bicycle_model_from_first_principles():
     assert 1.5 < float(bicycle.understeer_gradient_deg_per_g(p)) < 3.0
     assert math.isinf(float(bicycle.critical_speed(p)))
     # The linear-range oversteerer: critical speed sqrt(-L / K_us).
-    q = presets.get_preset("oversteer-linear")
+    q = diffveh.get_preset("oversteer-linear")
     k_q = float(bicycle.understeer_gradient(q))
     assert k_q < 0
     L_q = float(q.a + q.b)
@@ -101,7 +101,7 @@ def test_presets_show_understeer_and_oversteer_on_the_circle():
     cfg = steady_state.SteadyStateConfig()
     results = {}
     for name in ("understeer", "default", "oversteer"):
-        p = presets.get_preset(name)
+        p = diffveh.get_preset(name)
         results[name] = steady_state.summarise(p, steady_state.constant_radius_test(p, cfg), cfg)
     us, df, os_ = results["understeer"], results["default"], results["oversteer"]
     for r in results.values():
@@ -209,7 +209,7 @@ def test_cli_json_and_plot(capsys, tmp_path):
     assert result["max_lateral_acceleration_mps2"] == pytest.approx(2.5, abs=0.1)
     p = presets.oversteer_car()
     assert result["roll_gradient_deg_per_g"] == pytest.approx(
-        float(V.roll_gradient(p)) * G * 180 / math.pi, rel=0.02
+        float(balance.roll_gradient(p)) * G * 180 / math.pi, rel=0.02
     )
     assert plot.exists() and plot.stat().st_size > 10_000
     assert "steady-state:" in captured.err  # progress message

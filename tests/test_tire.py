@@ -1,4 +1,4 @@
-"""Tests of the Pacejka '89 tyre (diffveh.model.tire), SPEC section 4."""
+"""Tests of the Pacejka '89 tyre (diffveh.model.tire), docs/physics.md sec. 2."""
 
 import dataclasses
 
@@ -8,20 +8,19 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
+from diffveh.io.tire_sets import load_tire_set, tire_set_names
 from diffveh.model import tire
 from diffveh.model.tire import (
     TireParams,
     combined,
     cornering_stiffness,
     forces,
-    load_tire_set,
     longitudinal_stiffness,
     peak_forces,
     peak_slips,
     pure_lateral,
     pure_longitudinal,
     slips,
-    tire_set_names,
     utilisation,
 )
 

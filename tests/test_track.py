@@ -10,6 +10,8 @@ import jax.test_util
 import numpy as np
 import pytest
 
+import diffveh
+from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
 from diffveh.driving import track as T
 from diffveh.io import track_io
@@ -21,9 +23,9 @@ REQUIRED = ["Monza", "Spa", "Silverstone", "Hockenheim", "Budapest", "Catalunya"
 
 
 def circle_track(radius, n=200, clockwise=False, width=4.0, config=None):
-    xy = T.circle_points(radius, n, clockwise=clockwise)
+    xy = centreline.circle_points(radius, n, clockwise=clockwise)
     cfg = T.TrackConfig() if config is None else config
-    return T.process(xy, np.full(n, width), np.full(n, width), cfg, correct_widths=False)
+    return centreline.process(xy, np.full(n, width), np.full(n, width), cfg, correct_widths=False)
 
 
 def _reference_lengths():
@@ -48,10 +50,10 @@ def test_shipped_tracks_include_required_circuits_and_thesis_course():
 @pytest.mark.parametrize("name", sorted(track_io.shipped_tracks()))
 def test_closed_length_matches_reference(name):
     """Processed closed length within 0.5 % of the reference polygon length."""
-    track, raw = track_io.load_track(name)
+    track, raw = diffveh.load_track(name)
     if name == "windsor_f463":
         # not in the reference table: its own closed polygon (after closing the overlap)
-        ref = T.polygon_length(raw.xy)
+        ref = centreline.polygon_length(raw.xy)
         assert 2400 < ref < 2600  # the thesis course is ~2.5 km
     else:
         ref = _reference_lengths()[name]
@@ -89,7 +91,7 @@ def test_circle_curvature_is_one_over_r(radius, clockwise):
 
 
 def test_heading_is_unwrapped_and_consistent_with_curvature():
-    track, _ = track_io.load_track("Monza")
+    track, _ = diffveh.load_track("Monza")
     h = np.asarray(track.heading)
     assert np.max(np.abs(np.diff(h))) < 0.2  # no 2 pi jumps
     # d(heading)/ds = curvature (central differences on the uniform grid)
@@ -100,17 +102,17 @@ def test_heading_is_unwrapped_and_consistent_with_curvature():
 
 def test_smoothing_removes_polygon_kinks_but_keeps_corners():
     """A 5 m polygon of a 30 m arc: raw resampling has kinks, processing gives ~1/R."""
-    xy = T.circle_points(30.0, 38)  # ~5 m chords
+    xy = centreline.circle_points(30.0, 38)  # ~5 m chords
     cfg = T.TrackConfig(smoothing_wavelength_m=0.0)
-    rough = T.process(xy, np.full(38, 3.0), np.full(38, 3.0), cfg, correct_widths=False)
-    smooth = T.process(xy, np.full(38, 3.0), np.full(38, 3.0), correct_widths=False)
+    rough = centreline.process(xy, np.full(38, 3.0), np.full(38, 3.0), cfg, correct_widths=False)
+    smooth = centreline.process(xy, np.full(38, 3.0), np.full(38, 3.0), correct_widths=False)
     assert np.std(np.asarray(rough.curvature)) * 30 > 0.05  # unsmoothed: spiky
     assert np.std(np.asarray(smooth.curvature)) * 30 < 0.005
     assert float(jnp.mean(smooth.curvature)) * 30 == pytest.approx(1.0, rel=0.01)
 
 
 def test_interpolation_is_periodic_and_exact_at_samples():
-    track, _ = track_io.load_track("Budapest")
+    track, _ = diffveh.load_track("Budapest")
     s = track.s[::97]
     tp = T.interpolate(track, s)
     np.testing.assert_allclose(tp.x, track.x[::97], atol=1e-9)
@@ -127,7 +129,7 @@ def test_interpolation_is_periodic_and_exact_at_samples():
 
 
 def test_interpolation_gradient_matches_finite_difference():
-    track, _ = track_io.load_track("Catalunya")
+    track, _ = diffveh.load_track("Catalunya")
 
     def f(s):
         tp = T.interpolate(track, s)
@@ -138,7 +140,7 @@ def test_interpolation_gradient_matches_finite_difference():
 
 
 def test_world_track_round_trip_and_left_is_positive():
-    track, _ = track_io.load_track("Silverstone")
+    track, _ = diffveh.load_track("Silverstone")
     rng = np.random.default_rng(0)
     s = jnp.asarray(rng.uniform(0, float(track.length), 50))
     n = jnp.asarray(rng.uniform(-4.0, 4.0, 50))
@@ -154,7 +156,7 @@ def test_world_track_round_trip_and_left_is_positive():
 
 
 def test_to_track_is_differentiable():
-    track, _ = track_io.load_track("Monza")
+    track, _ = diffveh.load_track("Monza")
     x0, y0 = T.to_world(track, jnp.asarray(500.0), jnp.asarray(1.0))
 
     def n_of(x):
@@ -174,7 +176,7 @@ def test_speed_profile_on_circle_is_lateral_limit():
 
 
 def test_speed_profile_respects_limits_on_real_track():
-    track, _ = track_io.load_track("Monza")
+    track, _ = diffveh.load_track("Monza")
     p = sp.SpeedProfileParams(a_lat_max=9.0, a_brake_max=8.0, a_drive_max=4.0, v_max=60.0)
     v = np.asarray(sp.speed_profile(track, p))
     k = np.abs(np.asarray(track.curvature))
@@ -191,7 +193,7 @@ def test_speed_profile_respects_limits_on_real_track():
 
 
 def test_friction_ellipse_makes_profile_slower_than_without():
-    track, _ = track_io.load_track("Budapest")
+    track, _ = diffveh.load_track("Budapest")
     v = sp.speed_profile(track, sp.SpeedProfileParams())
     # independent limits: the same passes with the full longitudinal limit everywhere
     lat = np.asarray(sp.lateral_limit(track, sp.SpeedProfileParams()))
@@ -210,7 +212,7 @@ def test_friction_ellipse_makes_profile_slower_than_without():
 
 @pytest.mark.parametrize("field", ["a_lat_max", "a_brake_max", "a_drive_max", "v_max"])
 def test_profile_lap_time_gradient_matches_central_differences(field):
-    track, _ = track_io.load_track("windsor_f463")
+    track, _ = diffveh.load_track("windsor_f463")
     base = sp.SpeedProfileParams(a_lat_max=7.0, a_brake_max=6.0, a_drive_max=3.0, v_max=40.0)
 
     def lap_time(value):
@@ -226,7 +228,7 @@ def test_profile_lap_time_gradient_matches_central_differences(field):
 
 
 def test_speed_profile_jits_once_per_track_and_vmaps():
-    track, _ = track_io.load_track("Norisring")
+    track, _ = diffveh.load_track("Norisring")
     f = jax.jit(lambda p: sp.profile_lap_time(track, sp.speed_profile(track, p)))
     t1 = f(sp.SpeedProfileParams(a_lat_max=7.0))
     t2 = f(sp.SpeedProfileParams(a_lat_max=9.0))
@@ -257,7 +259,7 @@ def _write(tmp_path, text, name="t.csv"):
 
 
 def _ring(n=40, r=60.0, cols=4):
-    xy = T.circle_points(r, n)
+    xy = centreline.circle_points(r, n)
     rows = []
     for x, y in xy:
         rows.append(",".join([f"{x:.4f}", f"{y:.4f}", "5.0", "5.0"][:cols]))
@@ -269,7 +271,7 @@ def test_any_csv_path_loads_both_layouts(tmp_path):
     p3 = _write(tmp_path, "# x_m,y_m,z_m\n" + "\n".join(r + ",0" for r in _ring(cols=2)), "b.csv")
     p_semi = _write(tmp_path, "\n".join(r.replace(",", ";") for r in _ring()), "c.csv")
     for p in (p4, p3, p_semi):
-        trk, _ = track_io.load_track(str(p))
+        trk, _ = diffveh.load_track(str(p))
         assert float(trk.length) == pytest.approx(2 * math.pi * 60.0, rel=0.005)
     assert track_io.read_track_csv(p3).has_widths is False
 

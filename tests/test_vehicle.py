@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 from jax.test_util import check_grads
 
+import diffveh
 from diffveh.io import presets
-from diffveh.model import bicycle, suspension
+from diffveh.model import balance, bicycle, equilibrium, pedals, suspension
 from diffveh.model import vehicle as V
 from diffveh.numerics import integrate
 from diffveh.sim import steady_state
@@ -56,8 +57,8 @@ def _simulate(params, state, controls, dt, n_steps):
 
 @pytest.mark.parametrize("name", ["default", "understeer", "oversteer"])
 def test_static_equilibrium_every_derivative_vanishes(name):
-    p = presets.get_preset(name)
-    ds, out = V.evaluate(V.static_state(p, 0.0), V.Controls.straight(), p)
+    p = diffveh.get_preset(name)
+    ds, out = V.evaluate(equilibrium.static_state(p, 0.0), V.Controls.straight(), p)
     # Relative to g (accelerations), and to g / L for the angular accelerations: < 1e-9.
     for field in dataclasses.fields(ds):
         value = float(jnp.max(jnp.abs(getattr(ds, field.name))))
@@ -77,8 +78,8 @@ def test_static_equilibrium_with_other_springs_and_roll_centres(car):
         k_spring_front=car.suspension.k_spring_front * 1.7,
         h_rc_front=car.suspension.h_rc_front + 0.05,
     )
-    p = V.with_roll_front_share(p, 0.6)
-    ds = V.derivatives(V.static_state(p, 0.0), V.Controls.straight(), p)
+    p = balance.with_roll_front_share(p, 0.6)
+    ds = V.derivatives(equilibrium.static_state(p, 0.0), V.Controls.straight(), p)
     assert _max_abs(ds) < 1e-9 * G
 
 
@@ -90,19 +91,20 @@ def test_straight_running_is_symmetric_and_shifts_cancel_left_to_right(car):
     no_shift = V.replace_fields(
         car, tire=dataclasses.replace(tp, a9=jnp.asarray(0.0), a10=jnp.asarray(0.0))
     )
-    ds, out = V.evaluate(V.static_state(no_shift, 25.0), V.Controls.straight(), no_shift)
+    ds, out = V.evaluate(equilibrium.static_state(no_shift, 25.0), V.Controls.straight(), no_shift)
     for name in ("v", "r", "p", "phi", "y"):
         assert abs(float(getattr(ds, name))) < 1e-9, name
     assert float(ds.u) < 0  # drag and rolling resistance decelerate a coasting car
     assert float(out.drag) == pytest.approx(0.5 * 1.2 * 0.63 * 25.0**2, rel=1e-3)
     # Mirror symmetry under steer.
-    d_pos = V.derivatives(V.static_state(no_shift, 25.0), V.Controls.straight(0.01), no_shift)
-    d_neg = V.derivatives(V.static_state(no_shift, 25.0), V.Controls.straight(-0.01), no_shift)
+    s25 = equilibrium.static_state(no_shift, 25.0)
+    d_pos = V.derivatives(s25, V.Controls.straight(0.01), no_shift)
+    d_neg = V.derivatives(s25, V.Controls.straight(-0.01), no_shift)
     for name in ("v", "r", "p"):
         assert float(getattr(d_pos, name)) == pytest.approx(-float(getattr(d_neg, name)), rel=1e-12)
     # S1 has lateral shifts: every tyre carries a side force at zero slip (~5 N at 25 m/s,
     # the formula's S_h and S_v) ...
-    ds_s1, out_s1 = V.evaluate(V.static_state(car, 25.0), V.Controls.straight(), car)
+    ds_s1, out_s1 = V.evaluate(equilibrium.static_state(car, 25.0), V.Controls.straight(), car)
     fy = np.asarray(out_s1.fy_tire)
     assert np.all(np.abs(fy) > 1.0)
     # ... mirrored on the right: zero net side force, yaw and roll moment.
@@ -122,7 +124,7 @@ def test_positive_steer_turns_left_and_rolls_to_the_outside(car):
     u0 = 15.0
     drive = jnp.array([0.0, 0.0, 60.0, 60.0])  # roughly holds the speed
     controls = V.Controls.straight(steer, drive_torque=drive)
-    s, _hist = _simulate(car, V.static_state(car, u0), controls, 1e-3, 3000)
+    s, _hist = _simulate(car, equilibrium.static_state(car, u0), controls, 1e-3, 3000)
     assert float(s.r) > 0.1  # yaw rate positive: counter-clockwise seen from above
     assert float(s.psi) > 0.3  # heading has turned left
     assert float(s.y) > 5.0  # and the car has moved to the left
@@ -133,14 +135,14 @@ def test_positive_steer_turns_left_and_rolls_to_the_outside(car):
     assert float(out.ay) > 0  # acceleration towards the centre (left)
     # Negative steer mirrors everything (up to S1's small ply steer).
     s_neg, _ = _simulate(
-        car, V.static_state(car, u0), V.Controls.straight(-steer, drive), 1e-3, 3000
+        car, equilibrium.static_state(car, u0), V.Controls.straight(-steer, drive), 1e-3, 3000
     )
     assert float(s_neg.r) == pytest.approx(-float(s.r), rel=5e-3)
     assert float(s_neg.phi) == pytest.approx(-float(s.phi), rel=5e-3)
 
 
 def test_nose_dips_under_braking_and_lifts_under_drive(car):
-    s0 = V.static_state(car, 20.0)
+    s0 = equilibrium.static_state(car, 20.0)
     brake = V.Controls.straight(0.0, brake_torque=jnp.array([900.0, 900.0, 270.0, 270.0]))
     s_b, _hist_b = _simulate(car, s0, brake, 1e-3, 1000)
     drive = V.Controls.straight(0.0, drive_torque=jnp.array([0.0, 0.0, 900.0, 900.0]))
@@ -197,8 +199,8 @@ def steady_turns(car):
     cars = [
         car,
         no_rc,
-        V.with_roll_front_share(car, 0.35),
-        V.with_roll_front_share(car, 0.70),
+        balance.with_roll_front_share(car, 0.35),
+        balance.with_roll_front_share(car, 0.70),
     ]
     speeds = jnp.array([20.0, 20.0, 24.5, 24.5])
     run = jax.vmap(lambda p, u: steady_state.hold_circle(p, 100.0, u, duration_s=12.0))
@@ -207,7 +209,7 @@ def steady_turns(car):
 
 def _textbook_transfer(p, ay):
     """dFz per wheel, front and rear: m a_y / t [(h_cg - h_r) K_i / (K_f + K_r) + (l_j/L) h_ri]."""
-    kf, kr = (float(k) for k in V.roll_stiffness(p))
+    kf, kr = (float(k) for k in balance.roll_stiffness(p))
     m, a, b = float(p.mass), float(p.a), float(p.b)
     wheelbase = a + b
     sp = p.suspension
@@ -246,13 +248,13 @@ def test_steady_roll_angle_matches_roll_gradient(steady_turns, index):
     cars, (state, out, _) = steady_turns
     p = cars[index]
     ay = float(out.ay[index])
-    kf, kr = (float(k) for k in V.roll_stiffness(p))
+    kf, kr = (float(k) for k in balance.roll_stiffness(p))
     wheelbase = float(p.a + p.b)
     sp = p.suspension
     h_r = (float(sp.h_rc_front) * float(p.b) + float(sp.h_rc_rear) * float(p.a)) / wheelbase
     expected = float(p.mass) * (float(p.h_cg) - h_r) * ay / (kf + kr)
     assert float(state.phi[index]) == pytest.approx(expected, rel=0.05)
-    assert float(V.roll_gradient(p)) * ay == pytest.approx(expected, rel=1e-12)
+    assert float(balance.roll_gradient(p)) * ay == pytest.approx(expected, rel=1e-12)
 
 
 def test_jacking_lifts_the_body_in_a_turn_and_vanishes_without_roll_centres(steady_turns):
@@ -300,7 +302,7 @@ def test_jacking_loop_is_rolled_not_unrolled(car):
     """The jaxpr holds one rolled loop (fori_loop with static bounds lowers to a scan of
     length n + 1: n jacking passes and the final tyre evaluation as its last pass) whose
     body does not grow with the number of passes."""
-    s = V.static_state(car, 20.0)
+    s = equilibrium.static_state(car, 20.0)
     c = V.Controls.straight(0.02)
 
     def jaxpr_text(n):
@@ -319,17 +321,17 @@ def test_jacking_loop_is_rolled_not_unrolled(car):
 
 
 def test_with_roll_front_share_keeps_total_and_is_differentiable(car):
-    total = sum(float(k) for k in V.roll_stiffness(car))
+    total = sum(float(k) for k in balance.roll_stiffness(car))
     for share in (0.3, 0.5, 0.75):
-        p = V.with_roll_front_share(car, share)
-        assert float(V.roll_front_share(p)) == pytest.approx(share, rel=1e-12)
-        assert sum(float(k) for k in V.roll_stiffness(p)) == pytest.approx(total, rel=1e-12)
+        p = balance.with_roll_front_share(car, share)
+        assert float(balance.roll_front_share(p)) == pytest.approx(share, rel=1e-12)
+        assert sum(float(k) for k in balance.roll_stiffness(p)) == pytest.approx(total, rel=1e-12)
         assert float(p.suspension.k_arb_front) >= 0 and float(p.suspension.k_arb_rear) >= 0
-    d = jax.grad(lambda s: V.roll_front_share(V.with_roll_front_share(car, s)))(0.6)
+    d = jax.grad(lambda s: balance.roll_front_share(balance.with_roll_front_share(car, s)))(0.6)
     assert float(d) == pytest.approx(1.0, rel=1e-12)
-    kf_grad = jax.grad(lambda s: V.with_roll_front_share(car, s).suspension.k_arb_front)(0.6)
+    kf_grad = jax.grad(lambda s: balance.with_roll_front_share(car, s).suspension.k_arb_front)(0.6)
     assert float(kf_grad) == pytest.approx(total, rel=1e-12)
-    lo, hi = V.achievable_roll_share_range(car)
+    lo, hi = balance.achievable_roll_share_range(car)
     # the presets (0.28 .. 0.75) lie inside it at 85 kN m/rad of total roll stiffness
     assert lo <= presets.OVERSTEER_ROLL_FRONT_SHARE and hi >= presets.UNDERSTEER_ROLL_FRONT_SHARE
 
@@ -337,7 +339,7 @@ def test_with_roll_front_share_keeps_total_and_is_differentiable(car):
 @pytest.mark.parametrize("share", [0.0, 1.0, -0.2, 0.1, 0.95, float("nan")])
 def test_with_roll_front_share_rejects_unreachable_shares(car, share):
     with pytest.raises(ValueError, match="roll front share"):
-        V.with_roll_front_share(car, share)
+        balance.with_roll_front_share(car, share)
 
 
 def test_presets_differ_only_in_roll_distribution():
@@ -352,7 +354,8 @@ def test_presets_differ_only_in_roll_distribution():
             )
         ]
         assert sorted(diff) == ["k_arb_front", "k_arb_rear"]
-    share = {n: float(V.roll_front_share(presets.get_preset(n))) for n in presets.preset_names()}
+    names = presets.preset_names()
+    share = {n: float(balance.roll_front_share(diffveh.get_preset(n))) for n in names}
     assert share["understeer"] > share["default"] > share["oversteer"]
 
 
@@ -394,7 +397,7 @@ def test_check_grads_with_respect_to_parameters(car, cornering_state):
             k_spring_front=car.suspension.k_spring_front * k_scale,
             h_rc_rear=car.suspension.h_rc_rear * h_scale,
         )
-        p = V.with_roll_front_share(p, share)
+        p = balance.with_roll_front_share(p, share)
         return _flat(V.derivatives(s, c, p))
 
     args = (1.0, 0.55, 1.0, 1.0)
@@ -419,7 +422,7 @@ def _low_speed_gradients(car, s, c):
 
     def loss_params(mass, share, crr, drag):
         p = V.replace_fields(car, mass=mass, rolling_resistance=crr, drag_area=drag)
-        return jnp.sum(_flat(V.derivatives(s, c, V.with_roll_front_share(p, share))) ** 2)
+        return jnp.sum(_flat(V.derivatives(s, c, balance.with_roll_front_share(p, share))) ** 2)
 
     value = _flat(V.derivatives(s, c, car))
     g_state = _flat(jax.grad(loss_state)(s))
@@ -439,7 +442,7 @@ def _low_speed_gradients(car, s, c):
 )
 def test_gradients_are_finite_at_low_speed(car, speed, omega):
     """Values, reverse-mode gradients (state and parameters) and forward-mode Jacobian."""
-    s = dataclasses.replace(V.static_state(car, speed), omega=jnp.full(4, omega))
+    s = dataclasses.replace(equilibrium.static_state(car, speed), omega=jnp.full(4, omega))
     c = V.Controls.straight(
         0.1, drive_torque=jnp.array([0, 0, 50.0, 50.0]), brake_torque=jnp.full(4, 10.0)
     )
@@ -455,9 +458,9 @@ def test_gradients_are_finite_at_low_speed(car, speed, omega):
 def test_jit_and_vmap_over_cars_match_a_loop(car, cornering_state):
     s, c = cornering_state
     cars = [
-        V.with_roll_front_share(car, 0.3),
-        V.with_roll_front_share(car, 0.55),
-        V.with_roll_front_share(dataclasses.replace(car, mass=car.mass * 1.2), 0.7),
+        balance.with_roll_front_share(car, 0.3),
+        balance.with_roll_front_share(car, 0.55),
+        balance.with_roll_front_share(dataclasses.replace(car, mass=car.mass * 1.2), 0.7),
         V.replace_fields(car, h_rc_front=jnp.asarray(0.0), drag_area=jnp.asarray(0.0)),
     ]
     loop = [_flat(V.derivatives(s, c, p)) for p in cars]
@@ -471,10 +474,10 @@ def test_jit_and_vmap_over_cars_match_a_loop(car, cornering_state):
 
 
 def test_pedal_controls_drive_the_rear_wheels(car):
-    s = V.static_state(car, 20.0)
-    c = V.controls_from_pedals(car, s, 0.01, 0.5)
+    s = equilibrium.static_state(car, 20.0)
+    c = pedals.controls_from_pedals(car, s, 0.01, 0.5)
     assert float(c.drive_torque[0]) == 0.0 and float(c.drive_torque[2]) > 100.0
-    c_b = V.controls_from_pedals(car, s, 0.0, -0.5)
+    c_b = pedals.controls_from_pedals(car, s, 0.0, -0.5)
     assert float(c_b.brake_torque.sum()) == pytest.approx(0.5 * float(car.brakes.brake_torque_max))
     ds = V.derivatives(s, c_b, car)
     # The brake torque first decelerates the wheels (the tyre force follows with the slip).
@@ -491,13 +494,13 @@ def test_float_type_is_preserved(car):
     Python-float parameter overrides do not demote a float64 model to float32."""
     to32 = functools.partial(jax.tree_util.tree_map, lambda x: jnp.asarray(x, jnp.float32))
     p32 = to32(car)
-    s32 = to32(V.static_state(car, 20.0))
+    s32 = to32(equilibrium.static_state(car, 20.0))
     c32 = to32(V.Controls.straight(0.02, drive_torque=jnp.array([0.0, 0.0, 80.0, 80.0])))
     d32 = V.derivatives(s32, c32, p32)
     assert {x.dtype for x in jax.tree_util.tree_leaves(d32)} == {jnp.dtype(jnp.float32)}
-    d64 = V.derivatives(V.static_state(car, 20.0), V.Controls.straight(0.02), car)
+    d64 = V.derivatives(equilibrium.static_state(car, 20.0), V.Controls.straight(0.02), car)
     assert float(d32.r) == pytest.approx(float(d64.r), rel=1e-4)
     weak = dataclasses.replace(car, a=1.1561957064, mass=1093.2952334674046)
-    d_weak = V.derivatives(V.static_state(weak, 20.0), V.Controls.straight(0.02), weak)
+    d_weak = V.derivatives(equilibrium.static_state(weak, 20.0), V.Controls.straight(0.02), weak)
     assert {x.dtype for x in jax.tree_util.tree_leaves(d_weak)} == {jnp.dtype(jnp.float64)}
     assert float(d_weak.r) == pytest.approx(float(d64.r), rel=1e-12)

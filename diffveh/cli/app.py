@@ -12,6 +12,7 @@ import json
 import sys
 
 from diffveh.io import track_io
+from diffveh.numerics import integrate
 
 
 class UserError(Exception):
@@ -42,7 +43,7 @@ def _add_speed_limit_args(p: argparse.ArgumentParser) -> None:
 
 def track_summary(name: str, raw: track_io.RawTrack) -> dict:
     """Listing row of a track file: closed polygon length, point count, full-width range."""
-    from diffveh.driving.track import polygon_length
+    from diffveh.driving.centreline import polygon_length
 
     width = raw.w_left + raw.w_right  # full track width at each point
     return {
@@ -95,18 +96,14 @@ def cmd_track_plot(args) -> int:
     return 0
 
 
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
 def load_car(args):
     """The vehicle of ``--vehicle`` (preset or TOML), with ``--roll-front-share`` applied."""
     from diffveh.io import params_io
-    from diffveh.model import vehicle
+    from diffveh.model import balance
 
     car = params_io.get_vehicle(args.vehicle)
     if args.roll_front_share is not None:
-        car = vehicle.with_roll_front_share(car, args.roll_front_share)
+        car = balance.with_roll_front_share(car, args.roll_front_share)
     return car
 
 
@@ -140,6 +137,7 @@ def cmd_lap(args) -> int:
 
     import jax
 
+    from diffveh.cli.progress import Phases
     from diffveh.driving import speed_profile as sp
     from diffveh.io import report
     from diffveh.io.output import save_figure, write_new_json, write_new_text
@@ -153,7 +151,8 @@ def cmd_lap(args) -> int:
         raise UserError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
     if not 1 <= args.jacking_iterations <= 50:
         raise UserError(f"--jacking-iterations {args.jacking_iterations}: expected 1..50")
-    if args.cold_jacking:  # every evaluation from zero jacking force (the SPEC's form)
+    # every evaluation from zero jacking force (the thesis's form, docs/physics.md sec. 4)
+    if args.cold_jacking:
         cfg = simulate.SimConfig(
             dt=args.dt,
             method=args.method,
@@ -165,25 +164,26 @@ def cmd_lap(args) -> int:
             dt=args.dt, method=args.method, jacking_passes=args.jacking_iterations
         )
     track, raw = track_io.load_track(args.track)
+    phases = Phases("lap", 3 + bool(on_envelope) + bool(args.out or args.plot))
     if on_envelope:
         from diffveh.model import envelope
 
-        _progress(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)...")
+        phases.start(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)")
         limits = envelope.cached_envelope(car)
     n_steps = simulate.n_steps_for(track, cfg, limits, drv.aggression)
     v_ref = simulate.reference_speed(track, limits, drv.aggression)
-    _progress(
+    phases.start(
         f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of {args.dt * 1e3:g} ms "
-        f"({args.method}); compiling..."
+        f"({args.method}); compiling"
     )
     t0 = time.perf_counter()
-    compiled = simulate._simulate_jit.lower(car, drv, track, limits, cfg, n_steps).compile()
+    compiled = simulate.compile_lap(car, drv, track, limits, cfg, n_steps)
     compile_s = time.perf_counter() - t0
-    _progress(f"compiled in {compile_s:.1f} s; simulating...")
+    phases.start(f"compiled in {compile_s:.1f} s; simulating")
     t0 = time.perf_counter()
     res = jax.block_until_ready(compiled(car, drv, track, limits))
     run_s = time.perf_counter() - t0
-    _progress(f"simulated in {run_s:.2f} s")
+    phases.start(f"simulated in {run_s:.2f} s")
     summary = {
         "track": raw.name,
         "length_m": round(float(track.length), 2),
@@ -199,6 +199,9 @@ def cmd_lap(args) -> int:
         "compile_s": round(compile_s, 3),
         "run_s": round(run_s, 4),
     }
+    if args.out or args.plot:
+        phases.start("writing")
+    phases.close()
     if args.out:
         out = Path(args.out)
         summary["json_file"] = str(write_new_json(out / "lap.json", summary))
@@ -225,9 +228,9 @@ def cmd_lap(args) -> int:
 
 
 def vehicle_share(car):
-    from diffveh.model import vehicle
+    from diffveh.model import balance
 
-    return vehicle.roll_front_share(car)
+    return balance.roll_front_share(car)
 
 
 def _add_car_args(p: argparse.ArgumentParser) -> None:
@@ -265,8 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("lap", help="simulate one lap with the driver model")
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
     _add_car_args(p)
-    p.add_argument("--dt", type=float, default=2e-3, help="[s] time step")
-    p.add_argument("--method", default="euler", choices=["euler", "heun", "rk4"])
+    p.add_argument("--dt", type=float, default=integrate.DEFAULT_DT, help="[s] time step")
+    p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
     p.add_argument(
         "--jacking-iterations",
         type=int,
@@ -303,15 +306,11 @@ def _extra_commands():
 
 def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
-    import os
+    # the XLA flags (an entry point may set them, the library never does); they only take
+    # effect if no JAX computation has run yet in this process
+    from diffveh.numerics import xla
 
-    # SPEC sec. 10: XLA's CPU backend runs small scan bodies through a slow path; this flag
-    # (3-8x faster laps) may be set by an entry point, never by the library. It only takes
-    # effect if no JAX computation has run yet in this process.
-    os.environ.setdefault(
-        "XLA_FLAGS",
-        "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000",
-    )
+    xla.configure()
     import jax
 
     jax.config.update("jax_enable_x64", True)

@@ -53,6 +53,7 @@ from collections.abc import Sequence
 
 import jax
 
+from diffveh.numerics import xla
 from diffveh.sim import devices
 
 #: Environment variables read by :func:`initialize` (besides JAX's own).
@@ -199,10 +200,6 @@ def global_mesh():
     return devices.batch_mesh(jax.devices())
 
 
-#: XLA CPU flag of SPEC sec. 10 (as ``diffveh``'s entry point sets it; before JAX starts).
-_CPU_FLAG = "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-
-
 def _device_ids(text: str) -> list[int]:
     try:
         return [int(v) for v in text.split(",") if v.strip()]
@@ -251,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit status (2 for a bad setting, as ``diffveh``).
     """
     args, rest = build_parser().parse_known_args(argv)
-    os.environ.setdefault("XLA_FLAGS", _CPU_FLAG)  # before JAX's backend starts
+    xla.configure()  # before JAX's backend starts
     try:
         info = initialize(
             args.coordinator,

@@ -31,6 +31,9 @@ def register(subparsers) -> None:
         >>> import argparse
         >>> parser = argparse.ArgumentParser(prog="diffveh")
         >>> register(parser.add_subparsers(dest="command"))
+        >>> args = parser.parse_args(["qss", "--track", "Monza"])
+        >>> args.track, args.vehicle, args.aggression, args.func.__name__
+        ('Monza', 'default', 1.0, 'run_qss')
     """
     p = subparsers.add_parser(
         "envelope",

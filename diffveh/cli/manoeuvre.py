@@ -23,8 +23,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
+
+from diffveh.numerics import integrate
 
 __all__ = ["register", "run_manoeuvre"]
 
@@ -40,6 +41,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         >>> import argparse
         >>> parser = argparse.ArgumentParser(prog="diffveh")
         >>> _ = register(parser.add_subparsers(dest="command"))
+        >>> args = parser.parse_args(["manoeuvre", "brake", "--vehicle", "understeer"])
+        >>> args.kind, args.vehicle
+        ('brake', 'understeer')
     """
     p = subparsers.add_parser(
         "manoeuvre",
@@ -82,8 +86,12 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="steering manoeuvres: keep the straight-running pedal fixed (ISO 7401) instead "
         "of holding the speed",
     )
-    p.add_argument("--dt", type=float, default=2e-3, help="[s] integrator step in (0, 0.01]")
-    p.add_argument("--method", default="euler", help="integrator: euler, heun or rk4")
+    p.add_argument(
+        "--dt", type=float, default=integrate.DEFAULT_DT, help="[s] integrator step in (0, 0.01]"
+    )
+    p.add_argument(
+        "--method", default=integrate.DEFAULT_METHOD, help="integrator: euler, heun or rk4"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the time histories (.png/.pdf/.svg)")
     p.set_defaults(func=run_manoeuvre)
@@ -225,11 +233,11 @@ def run_manoeuvre(args) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    print(
-        f"manoeuvre {args.kind}: {args.vehicle} at {run['speed']:.2f} m/s "
-        "(compiling and running, typically 5-20 s) ...",
-        file=sys.stderr,
-        flush=True,
+    from diffveh.cli.progress import Phases
+
+    phases = Phases(f"manoeuvre {args.kind}", 1 + bool(args.plot))
+    phases.start(
+        f"{args.vehicle} at {run['speed']:.2f} m/s (compiling and running, typically 5-20 s)"
     )
     start = time.perf_counter()
     result = _simulate(args, params, run)
@@ -245,8 +253,10 @@ def run_manoeuvre(args) -> int:
         title = f"{args.kind}, {args.vehicle}, {run['speed']:.1f} m/s"
         from diffveh.plot.manoeuvre import manoeuvre_figure
 
+        phases.start("writing the plot")
         fig = manoeuvre_figure(result, title, float(params.wheels.wheel_radius))
         summary["plot"] = str(save_figure(fig, args.plot))
+    phases.close()
     if args.json:
         ordered = {"manoeuvre": summary.pop("manoeuvre"), **summary}
         print(json.dumps(ordered, indent=2, allow_nan=False))

@@ -30,6 +30,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         >>> import argparse
         >>> parser = argparse.ArgumentParser(prog="diffveh")
         >>> _ = register(parser.add_subparsers(dest="command"))
+        >>> args = parser.parse_args(["steady-state", "--radius", "50"])
+        >>> args.radius, args.func.__name__
+        (50.0, 'run_steady_state')
     """
     p = subparsers.add_parser(
         "steady-state",
@@ -90,17 +93,18 @@ def run_steady_state(args) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    from diffveh.cli.progress import Phases
     from diffveh.sim import steady_state as ss
 
     cfg = ss.SteadyStateConfig(radius_m=radius, speed_rate_mps2=rate, ay_end_mps2=ay_max)
-    print(
-        f"steady-state: {args.vehicle} on a {radius:g} m circle, up to {cfg.duration_s:.0f} s "
-        "of simulated driving (compiling and running, typically 15-30 s) ...",
-        file=sys.stderr,
-        flush=True,
+    phases = Phases("steady-state", 2 + bool(args.plot))
+    phases.start(
+        f"{args.vehicle} on a {radius:g} m circle, up to {cfg.duration_s:.0f} s of simulated "
+        "driving (compiling and running, typically 15-30 s)"
     )
     start = time.perf_counter()
     run = ss.constant_radius_test(params, cfg)
+    phases.start("summarising")
     summary = ss.summarise(params, run, cfg)
     elapsed = time.perf_counter() - start
 
@@ -110,8 +114,10 @@ def run_steady_state(args) -> int:
         from diffveh.io.output import save_figure
         from diffveh.plot.steady import handling_figure
 
+        phases.start("writing the plot")
         written = save_figure(handling_figure(summary, str(args.vehicle)), args.plot)
         result["plot"] = str(written)
+    phases.close()
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

@@ -25,11 +25,14 @@ overwrites a file.
 
 Example:
     >>> import tempfile, pathlib
-    >>> from diffveh import driver, presets
+    >>> from diffveh.driving import driver
+    >>> from diffveh.io import presets
     >>> car = presets.default_car()
     >>> path = save_driver_toml(driver.make_driver(car, profile="expert"),
     ...                         pathlib.Path(tempfile.mkdtemp()) / "expert.toml")
     >>> d = load_driver_toml(path, car)
+    >>> d.law, float(d.reaction_delay_s)
+    ('heilmeier', 0.1)
 """
 
 from __future__ import annotations
@@ -170,8 +173,10 @@ def get_driver(spec: str | os.PathLike, car, law: str | None = None, skill=None)
         skill: optional mass multiplier of the internal model (replaces theirs).
 
     Example:
-        >>> from diffveh import presets
+        >>> from diffveh.io import presets
         >>> d = get_driver("novice", presets.default_car(), law="thesis")
+        >>> d.law, float(d.multipliers.mass)
+        ('thesis', 1.5)
     """
     if law is not None and law not in drv.LAWS:
         raise ValueError(f"--law {law!r}: expected one of {', '.join(drv.LAWS)}")

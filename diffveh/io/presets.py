@@ -70,7 +70,7 @@ Provenance of the default passenger car (every value that has no source is marke
   1.2 kg/m^3 (ISA near 20 degC); rolling resistance 0.010 (*typical* car tyre on asphalt).
 * Steering range 25 deg road-wheel angle: Chrono ``Sedan_Vehicle.json``
   "Maximum Steering Angle (deg)".
-* Tyre: Pacejka '89 set S1 (Genta, p. 63; SPEC section 4) at all four wheels.
+* Tyre: Pacejka '89 set S1 (Genta, p. 63; docs/physics.md sec. 2) at all four wheels.
 """
 
 from __future__ import annotations
@@ -79,18 +79,14 @@ import math
 
 import jax.numpy as jnp
 
+from diffveh.io.tire_sets import load_tire_set
+from diffveh.model.balance import with_roll_front_share, with_weight_front_share
 from diffveh.model.brakes import BrakeParams
 from diffveh.model.powertrain import PowertrainParams
 from diffveh.model.resistance import ResistanceParams
 from diffveh.model.steering import SteeringParams
 from diffveh.model.suspension import SuspensionParams
-from diffveh.model.tire import load_tire_set
-from diffveh.model.vehicle import (
-    VehicleParams,
-    replace_fields,
-    with_roll_front_share,
-    with_weight_front_share,
-)
+from diffveh.model.vehicle import VehicleParams, replace_fields
 from diffveh.model.wheel import WheelParams
 
 __all__ = [
@@ -243,7 +239,9 @@ def understeer_car() -> VehicleParams:
     """:func:`default_car` with the front roll-stiffness share raised to 0.75 (understeer).
 
     Example:
-        >>> p = understeer_car()
+        >>> from diffveh.model.balance import roll_front_share
+        >>> round(float(roll_front_share(understeer_car())), 2)
+        0.75
     """
     return _base_car(UNDERSTEER_ROLL_FRONT_SHARE)
 
@@ -253,7 +251,9 @@ def oversteer_car() -> VehicleParams:
     the limit).
 
     Example:
-        >>> p = oversteer_car()
+        >>> from diffveh.model.balance import roll_front_share
+        >>> round(float(roll_front_share(oversteer_car())), 2)
+        0.28
     """
     return _base_car(OVERSTEER_ROLL_FRONT_SHARE)
 
@@ -272,7 +272,9 @@ def oversteer_linear_car() -> VehicleParams:
     critical speed about 43 m/s (module docstring for the measured figures).
 
     Example:
-        >>> p = oversteer_linear_car()
+        >>> from diffveh.model.balance import weight_front_share
+        >>> round(float(weight_front_share(oversteer_linear_car())), 2)
+        0.42
     """
     car = with_weight_front_share(
         _base_car(DEFAULT_ROLL_FRONT_SHARE), OVERSTEER_LINEAR_WEIGHT_FRONT_SHARE
@@ -308,7 +310,9 @@ def get_preset(name: str) -> VehicleParams:
         ValueError: unknown name; the message lists the presets.
 
     Example:
-        >>> p = get_preset("understeer")
+        >>> from diffveh.model.balance import roll_front_share
+        >>> round(float(roll_front_share(get_preset("Understeer"))), 2)
+        0.75
     """
     key = str(name).strip().lower()
     if key not in PRESETS:

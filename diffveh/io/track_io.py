@@ -1,6 +1,6 @@
 """Reading and validating track files (I/O only; the geometry processing is in ``track.py``).
 
-Two layouts are accepted (SPEC section 5), comma- or semicolon-separated, ``#`` comments:
+Two layouts are accepted (docs/physics.md sec. 6), comma- or semicolon-separated, ``#`` comments:
 
 * racetrack-database: ``x_m, y_m, w_tr_right_m, w_tr_left_m`` (4 columns; widths from the
   centreline to the right and left track edges);
@@ -10,7 +10,7 @@ Two layouts are accepted (SPEC section 5), comma- or semicolon-separated, ``#`` 
 
 The points are an open list around a closed circuit (the last point is not the first); a file
 that repeats the first point at the end, or whose last points run past the start again (the
-Windsor course does), is closed by :func:`diffveh.driving.track.close_loop`.
+Windsor course does), is closed by :func:`diffveh.driving.centreline.close_loop`.
 
 Every malformed file is rejected with one :class:`TrackFileError` naming the file, the row or
 field, and what was expected.
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diffveh.driving.track import close_loop
+from diffveh.driving.centreline import close_loop
 
 #: Half width [m] used on each side for files without widths: 3.5 m, i.e. a 7 m two-lane road,
 #: slightly narrower than the narrowest racetrack-database circuit (7.4 m, Hockenheim).
@@ -151,8 +151,8 @@ def read_track_csv(path: str | Path) -> RawTrack:
 
     Example:
         >>> raw = read_track_csv(resolve_track("Monza"))
-        >>> raw.xy.shape[1]
-        2
+        >>> raw.xy.shape, raw.has_widths  # (x, y) of 1159 points, with track widths
+        ((1159, 2), True)
     """
     path = Path(path)
     if not path.is_file():
@@ -263,10 +263,11 @@ def load_track(name_or_path, config=None):
 
     Example:
         >>> track, raw = load_track("Monza")
-        >>> round(float(track.length))
-        5785
+        >>> round(float(track.length) / 1000.0, 1)  # [km] of the smoothed centreline
+        5.8
     """
-    from diffveh.driving.track import TrackConfig, process
+    from diffveh.driving.centreline import process
+    from diffveh.driving.track import TrackConfig
 
     raw = read_track_csv(resolve_track(name_or_path))
     cfg = TrackConfig() if config is None else config

@@ -1,6 +1,6 @@
 """The linear yaw-plane ("bicycle") model: the reference the 10-DOF model must meet at small
-lateral acceleration (thesis section 1.2, eqs. 1.17-1.29 and 3.1-3.3; SPEC section 6), and the
-model every driver's internal model is built from.
+lateral acceleration (thesis section 1.2, eqs. 1.17-1.29 and 3.1-3.3; docs/physics.md
+sec. 3a and 8), and the model every driver's internal model is built from.
 
 * Tyre axle cornering stiffness at static load: ``C_f = 2 C_alpha(W_f)``, ``C_r = 2
   C_alpha(W_r)`` with ``C_alpha`` the tyre's ``BCD``
@@ -11,7 +11,7 @@ model every driver's internal model is built from.
   stiffens the rear one: ``C_f,eff = C_f / (1 + C_f c_f)``, ``C_r,eff = C_r / (1 - C_r c_r)``
   (Gillespie 1992, ch. 6).
 * Roll steer adds ``(eps_f + eps_r) dphi/da_y`` with the model's roll gradient
-  ``m (h_cg - h_r) / K_phi`` (Gillespie 1992, ch. 6; :func:`diffveh.model.vehicle.roll_gradient`).
+  ``m (h_cg - h_r) / K_phi`` (Gillespie 1992, ch. 6; :func:`diffveh.model.balance.roll_gradient`).
 * Understeer gradient ``K_us = (m / L) (b / C_f,eff - a / C_r,eff) + (eps_f + eps_r)
   dphi/da_y`` [rad per m/s^2] (thesis 3.3 per g of lateral acceleration: times g).
 * Steady-state steer on a circle of radius R: ``delta = L / R + K_us a_y`` (thesis 3.5).
@@ -25,8 +25,10 @@ roll-stiffness split acts) nor the drive force's; the 10-DOF car's measured grad
 Example:
     >>> from diffveh.io.presets import default_car
     >>> p = default_car()
-    >>> k = understeer_gradient(p)            # rad per m/s^2
-    >>> g = yaw_rate_gain(p, 20.0)            # 1/s
+    >>> round(float(understeer_gradient(p)), 5)  # rad per m/s^2 (1.65 deg/g)
+    0.00293
+    >>> round(float(yaw_rate_gain(p, 20.0)), 2)  # 1/s
+    5.33
 """
 
 from __future__ import annotations
@@ -79,6 +81,8 @@ def axle_cornering_stiffness(params: VehicleParams):
     Example:
         >>> from diffveh.io.presets import default_car
         >>> cf, cr = axle_cornering_stiffness(default_car())
+        >>> round(float(cf)), round(float(cr))  # N/rad
+        (80610, 92772)
     """
     cf, cr = tyre_cornering_stiffness(params)
     st = params.steering

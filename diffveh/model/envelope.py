@@ -57,11 +57,12 @@ per-axle yaw-balance split of ``Y`` whatever the longitudinal force (the yaw mom
 drive or brake forces is neglected); roll and compliance steer only move the slip angle at
 which the axle works, not its capacity.
 
-Example:
+Example (skipped in the doctests: compiling the envelope takes about a minute on a 2-core
+CPU; ``tests/test_envelope.py`` computes it):
     >>> from diffveh.io.presets import default_car
-    >>> env = envelope(default_car())
-    >>> round(float(max_lateral_at(env, 30.0)), 1)  # doctest: +SKIP
-    9.3
+    >>> env = cached_envelope(default_car())  # doctest: +SKIP
+    >>> round(float(max_lateral_at(env, 30.0)), 1)  # [m/s^2] at 30 m/s  # doctest: +SKIP
+    9.2
 """
 
 from __future__ import annotations
@@ -359,10 +360,10 @@ def envelope(params, config: EnvelopeConfig = EnvelopeConfig()) -> Envelope:
     Returns:
         :class:`Envelope`.
 
-    Example:
+    Example (skipped in the doctests: about a minute on a 2-core CPU, see the module's):
         >>> from diffveh.io.presets import default_car
-        >>> env = envelope(default_car(), EnvelopeConfig(n_speeds=5))
-        >>> env.max_drive.shape
+        >>> env = envelope(default_car(), EnvelopeConfig(n_speeds=5))  # doctest: +SKIP
+        >>> env.max_drive.shape  # (speeds, lateral fractions)  # doctest: +SKIP
         (5, 11)
     """
     car = _Car(params)

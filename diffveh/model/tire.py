@@ -1,4 +1,4 @@
-"""Pacejka '89 Magic Formula tyre (SPEC section 4), smooth and differentiable.
+"""Pacejka '89 Magic Formula tyre (docs/physics.md sec. 2), smooth and differentiable.
 
 Formula (Bakker, Nyborg & Pacejka 1987; Bakker, Pacejka & Lidner 1989, the "PAC89" set of the
 MSC Adams / Racer / Genta tradition)::
@@ -30,7 +30,7 @@ Sign conventions (ISO 8855, x forward, y left, z up):
   set. The shipped sets disagree: S1 (Racer) has ``a11_eff < 0`` and S3 (Adams) ``a11 > 0``, so
   the same camber angle gives camber thrust of opposite ISO sign with the two sets.
 
-Smoothness (SPEC section 4: no raw abs/sign/max/where on a differentiated path):
+Smoothness (docs/physics.md sec. 1: no raw abs/sign/max/where on a differentiated path):
 
 * ``|gamma|`` is :func:`~diffveh.numerics.safe.smooth_abs` with a width of 1e-6 deg.
 * ``B = BCD / (C D)`` is 0/0 at zero load (both vanish linearly in Fz). B is evaluated at a
@@ -50,15 +50,16 @@ vectorisable :mod:`diffveh.numerics.fastmath` versions, accurate to about one ul
 CPU does not vectorise ``jnp.arctan``/``jnp.sin``: ~7.2 / ~4.5 ns per float32 element against
 ~0.3 ns for vectorised code).
 ``sin(2 atan(Fz / a4))`` in BCD is evaluated by the exact identity ``2 t / (1 + t^2)``.
+
+Why this module is longer than 400 lines: it is one model, the Magic Formula with its combined-
+slip weighting, its peak-slip solver and the stiffnesses derived from it; they share the private
+curve helpers and the regularisation constants, and the shipped coefficient sets are read
+elsewhere (:mod:`diffveh.io.tire_sets`).
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import functools
-import importlib.resources
-import io
 import math
 
 import jax
@@ -73,18 +74,14 @@ __all__ = [
     "combined",
     "cornering_stiffness",
     "forces",
-    "load_tire_set",
     "longitudinal_stiffness",
     "peak_forces",
     "peak_slips",
     "pure_lateral",
     "pure_longitudinal",
     "slips",
-    "tire_set_names",
     "utilisation",
 ]
-
-_CSV_NAME = "pacejka89_sets.csv"
 
 # Regularisation widths, each in the unit of the quantity it smooths.
 _CAMBER_EPS_DEG = 1e-6  # smooth |gamma| [deg]
@@ -171,64 +168,6 @@ class TireParams:
     b8: float
     b9: float
     b10: float
-
-
-_FIELDS = tuple(f.name for f in dataclasses.fields(TireParams))
-
-
-@functools.lru_cache(maxsize=1)
-def _read_sets() -> dict[str, dict[str, float]]:
-    """Parse the shipped csv once: ``{set_id: {field: value}}``; blank cells are 0.0."""
-    text = importlib.resources.files("diffveh").joinpath(_CSV_NAME).read_text(encoding="utf-8")
-    rows = [line for line in text.splitlines() if line.strip() and not line.startswith("#")]
-    sets: dict[str, dict[str, float]] = {}
-    for row in csv.DictReader(io.StringIO("\n".join(rows))):
-        values = {}
-        for field in _FIELDS:
-            cell = (row.get(field) or "").strip()
-            values[field] = float(cell) if cell else 0.0
-        sets[row["set_id"].strip()] = values
-    return sets
-
-
-def tire_set_names() -> list[str]:
-    """Full ids of the shipped coefficient sets, in file order.
-
-    Returns:
-        The ``set_id`` column of ``diffveh/pacejka89_sets.csv``.
-
-    Example:
-        >>> tire_set_names()[0]
-        'S1_Racer_default_GentaP63'
-    """
-    return list(_read_sets())
-
-
-def load_tire_set(name: str = "S1") -> TireParams:
-    """Load a shipped Pacejka '89 coefficient set.
-
-    Args:
-        name: the full ``set_id`` (``"S1_Racer_default_GentaP63"``) or its short prefix before
-            the first underscore (``"S1"``, ``"S2"``, ``"S3"``, ``"S3b"``); case-insensitive.
-
-    Returns:
-        The coefficients as :class:`TireParams` (float arrays of JAX's default float dtype).
-
-    Raises:
-        ValueError: the name matches no shipped set; the message lists the available ones.
-
-    Example:
-        >>> p = load_tire_set("s1")
-        >>> round(float(p.a0), 3)
-        1.3
-    """
-    sets = _read_sets()
-    key = str(name).strip().lower()
-    for set_id, values in sets.items():
-        if key in (set_id.lower(), set_id.split("_", 1)[0].lower()):
-            return TireParams(**{k: jnp.asarray(v, dtype=float) for k, v in values.items()})
-    available = ", ".join(f"{s.split('_', 1)[0]} ({s})" for s in sets)
-    raise ValueError(f"unknown tyre set {name!r}; available sets: {available}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -368,6 +307,7 @@ def pure_lateral(p: TireParams, slip_angle_rad, fz_n, camber_rad=0.0):
         Lateral force Fy [N] in ISO wheel axes (y left); broadcasts over its arguments.
 
     Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
         >>> round(float(pure_lateral(load_tire_set("S1"), jnp.deg2rad(1.0), 4000.0)), 1)
         -1022.9
     """
@@ -389,6 +329,7 @@ def pure_longitudinal(p: TireParams, slip_ratio, fz_n):
         Longitudinal force Fx [N] (forward positive); broadcasts over its arguments.
 
     Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
         >>> round(float(pure_longitudinal(load_tire_set("S1"), 0.02, 4000.0)), 1)
         3030.9
     """
@@ -445,7 +386,10 @@ def combined(p: TireParams, slip_angle_rad, slip_ratio, fz_n, camber_rad=0.0):
         it is continuous in the load. All outputs broadcast over the arguments.
 
     Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
         >>> fx, fy, u = combined(load_tire_set("S1"), jnp.deg2rad(3.0), 0.05, 4000.0)
+        >>> round(float(fx)), round(float(fy)), round(float(u), 2)
+        (3959, -1788, 0.97)
     """
     alpha, kappa, fz, gamma = _formula_units(slip_angle_rad, slip_ratio, fz_n, camber_rad)
     cx = _longitudinal_curve(p, fz)
@@ -495,7 +439,10 @@ def forces(p: TireParams, slip_angle_rad, slip_ratio, fz_n, camber_rad=0.0):
         ValueError: a concrete ``fz_n`` is negative.
 
     Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
         >>> fx, fy = forces(load_tire_set("S1"), jnp.deg2rad(2.0), 0.03, 4000.0)
+        >>> round(float(fx)), round(float(fy))
+        (3451, -1616)
     """
     if _is_concrete(fz_n):
         fz = np.asarray(fz_n, dtype=float)
@@ -513,7 +460,9 @@ def utilisation(p: TireParams, slip_angle_rad, slip_ratio, fz_n, camber_rad=0.0)
     of :func:`peak_forces`; see :func:`combined`.
 
     Example:
-        >>> u = utilisation(load_tire_set("S1"), jnp.deg2rad(3.0), 0.05, 4000.0)
+        >>> from diffveh.io.tire_sets import load_tire_set
+        >>> round(float(utilisation(load_tire_set("S1"), jnp.deg2rad(3.0), 0.05, 4000.0)), 2)
+        0.97
     """
     return combined(p, slip_angle_rad, slip_ratio, fz_n, camber_rad)[2]
 
@@ -536,7 +485,10 @@ def peak_forces(p: TireParams, fz_n, camber_rad=0.0):
         curve reaches D_y + |S_v| on the side where S_v adds to it).
 
     Example:
-        >>> fxp, fyp = peak_forces(load_tire_set("S1"), 4000.0)  # (4584.0, 4080.0)
+        >>> from diffveh.io.tire_sets import load_tire_set
+        >>> fxp, fyp = peak_forces(load_tire_set("S1"), 4000.0)
+        >>> round(float(fxp), 1), round(float(fyp), 1)
+        (4584.0, 4080.0)
     """
     _, _, fz, gamma = _formula_units(0.0, 0.0, fz_n, camber_rad)
     cx = _longitudinal_curve(p, fz)
@@ -561,7 +513,10 @@ def peak_slips(p: TireParams, fz_n, camber_rad=0.0):
         Fx and the ISO slip angle [rad] of the most negative Fy.
 
     Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
         >>> kp, ap = peak_slips(load_tire_set("S1"), 4000.0)
+        >>> round(float(kp), 3), round(float(ap), 3)  # 9.1 % slip, 10.6 deg
+        (0.091, 0.185)
     """
     _, _, fz, gamma = _formula_units(0.0, 0.0, fz_n, camber_rad)
     cx = _longitudinal_curve(p, fz)
@@ -578,7 +533,9 @@ def cornering_stiffness(p: TireParams, fz_n, camber_rad=0.0):
     i.e. at alpha = -S_h, which is alpha = 0 when the shifts vanish.
 
     Example:
-        >>> c_alpha = cornering_stiffness(load_tire_set("S1"), 4000.0)  # about 60 kN/rad
+        >>> from diffveh.io.tire_sets import load_tire_set
+        >>> round(float(cornering_stiffness(load_tire_set("S1"), 4000.0)))  # N/rad
+        60063
     """
     _, _, fz, gamma = _formula_units(0.0, 0.0, fz_n, camber_rad)
     return _lateral_curve(p, fz, gamma).bcd * (180.0 / math.pi)
@@ -590,7 +547,9 @@ def longitudinal_stiffness(p: TireParams, fz_n):
     ``BCD`` of the longitudinal curve [N/%] times 100.
 
     Example:
-        >>> c_kappa = longitudinal_stiffness(load_tire_set("S1"), 4000.0)  # about 190 kN
+        >>> from diffveh.io.tire_sets import load_tire_set
+        >>> round(float(longitudinal_stiffness(load_tire_set("S1"), 4000.0)))  # N per unit slip
+        188480
     """
     _, _, fz, _ = _formula_units(0.0, 0.0, fz_n, 0.0)
     return _longitudinal_curve(p, fz).bcd * 100.0
@@ -619,7 +578,8 @@ def slips(vx_wheel, vy_wheel, omega_rad_s, radius_m, v_eps=_V_EPS):
     gradients. The relative slip error is about v_eps^2 / (2 v_x^2): 0.5 % at 10 m/s and
     0.06 % at 30 m/s for the default v_eps = 1 m/s. Below a few m/s the slips are no longer
     the textbook ones (at standstill a spinning wheel has kappa = omega R / v_eps); the
-    wheel-spin dynamics stay stiff there (SPEC section 10), which this does not remove.
+    wheel-spin dynamics stay stiff there (docs/physics.md sec. 3b), which this does not
+    remove.
 
     Args:
         vx_wheel: contact-point velocity along the wheel heading [m/s].
@@ -632,7 +592,9 @@ def slips(vx_wheel, vy_wheel, omega_rad_s, radius_m, v_eps=_V_EPS):
         ``(slip_angle_rad, slip_ratio)``; broadcasts over its arguments.
 
     Example:
-        >>> alpha, kappa = slips(20.0, 0.5, 70.0, 0.3)  # alpha ~ 0.025 rad, kappa ~ 0.05
+        >>> alpha, kappa = slips(20.0, 0.5, 70.0, 0.3)
+        >>> round(float(alpha), 3), round(float(kappa), 3)
+        (0.025, 0.05)
     """
     vx = jnp.asarray(vx_wheel)
     vx_abs = smooth_abs(vx, v_eps)  # sqrt(vx^2 + v_eps^2) >= v_eps > 0

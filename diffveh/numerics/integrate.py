@@ -8,14 +8,18 @@ Schemes (``method``):
 * ``"rk4"``: classical 4th-order Runge-Kutta, 4 evaluations per step.
 * ``"heun"``: Heun's method (explicit trapezoid, 2nd order), 2 evaluations per step: the
   cheap scheme.
-* ``"euler"``: explicit Euler (1st order), 1 evaluation; for tests and stability studies.
+* ``"euler"``: explicit (forward) Euler, 1st order, 1 evaluation: the default of every lap,
+  sweep, optimisation and manoeuvre (:data:`DEFAULT_METHOD` at :data:`DEFAULT_DT`).
 
 Stability note for the vehicle model: the wheel-spin dynamics are stiff at low speed (the
 slip-stiffness eigenvalue is about ``-C_kappa R_w^2 / (I_w u)``, ~ -9400/u 1/s for the default
 car, where ``u`` is bounded below by the tyre's 1 m/s slip regularisation). Explicit schemes
 are stable for ``dt |lambda|`` below 2.785 (RK4) or 2 (Heun, Euler), so at ``dt = 1 ms`` RK4
 is stable above about 3.4 m/s and Heun above about 4.7 m/s, at ``dt = 2 ms`` RK4 above
-about 6.7 m/s. :data:`DEFAULT_VEHICLE_CONFIG` (RK4 at 1 ms) is the verified default.
+about 6.7 m/s. The relaxed tyre slips (:mod:`diffveh.model.wheel`) bound those modes, so
+explicit Euler at 2 ms is stable down to rest (``tests/test_integrate.py``); its lap times agree
+with RK4 at 1 ms within the tolerance of ``tests/test_simulate.py``.
+:data:`REFERENCE_CONFIG` (RK4 at 1 ms) is the accuracy reference the tests converge to.
 
 Example:
     >>> import jax.numpy as jnp
@@ -33,8 +37,10 @@ import jax
 import jax.numpy as jnp
 
 __all__ = [
-    "DEFAULT_VEHICLE_CONFIG",
+    "DEFAULT_DT",
+    "DEFAULT_METHOD",
     "METHODS",
+    "REFERENCE_CONFIG",
     "IntegratorConfig",
     "euler_step",
     "heun_step",
@@ -43,6 +49,12 @@ __all__ = [
     "rk4_step",
     "step",
 ]
+
+
+#: The integrator of every lap, sweep, optimisation and manoeuvre: explicit Euler ...
+DEFAULT_METHOD = "euler"
+#: ... at 2 ms [s].
+DEFAULT_DT = 2e-3
 
 
 def _axpy(y, a, dy):
@@ -117,7 +129,7 @@ def _check(method: str) -> str:
     return method
 
 
-def step(f: Callable, y, t, dt, method: str = "rk4", has_aux: bool = False):
+def step(f: Callable, y, t, dt, method: str = DEFAULT_METHOD, has_aux: bool = False):
     """One fixed step of the named method.
 
     Args:
@@ -137,6 +149,8 @@ def step(f: Callable, y, t, dt, method: str = "rk4", has_aux: bool = False):
     Example:
         >>> import jax.numpy as jnp
         >>> y1 = step(lambda y, t: -y, jnp.array(1.0), 0.0, 0.1, "heun")
+        >>> round(float(y1), 6)  # 1 - dt + dt^2 / 2
+        0.905
     """
     return METHODS[_check(method)](f, y, t, dt, has_aux)
 
@@ -150,8 +164,8 @@ class IntegratorConfig:
         dt: [s] fixed time step.
     """
 
-    method: str = "rk4"
-    dt: float = 1e-3
+    method: str = DEFAULT_METHOD
+    dt: float = DEFAULT_DT
 
     def __post_init__(self):
         _check(self.method)
@@ -159,8 +173,8 @@ class IntegratorConfig:
             raise ValueError(f"integrator dt: expected a positive step in s, got {self.dt}")
 
 
-DEFAULT_VEHICLE_CONFIG = IntegratorConfig(method="rk4", dt=1e-3)
-"""Verified default for the vehicle model: RK4 at 1 ms (halving it changes the final state of
+REFERENCE_CONFIG = IntegratorConfig(method="rk4", dt=1e-3)
+"""The accuracy reference for the vehicle model: RK4 at 1 ms (halving it changes the final state of
 a 10 s manoeuvre by < 1e-6 m in position; see ``tests/test_integrate.py``)."""
 
 
@@ -198,6 +212,8 @@ def integrate(
         >>> run = jax.jit(integrate, static_argnums=(0, 3, 4))
         >>> y, ys = run(lambda y, t: jnp.stack([y[1], -y[0]]), jnp.array([1.0, 0.0]), 0.01,
         ...             628, "rk4")
+        >>> round(float(y[0]), 4), round(float(y[1]), 4), ys.shape  # t = 6.28 s, about one period
+        (1.0, 0.0032, (628, 2))
     """
     stepper = METHODS[_check(method)]
     n_steps = int(n_steps)

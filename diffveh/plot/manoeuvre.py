@@ -19,9 +19,12 @@ def manoeuvre_figure(result, title: str, wheel_radius_m: float | None = None):
             wheels' rim speeds ``omega R`` beside the car's speed (locking is visible).
 
     Example:
-        >>> from diffveh import manoeuvres, presets
+        >>> from diffveh.io import presets
+        >>> from diffveh.sim import manoeuvres
         >>> res = manoeuvres.brake_stop(presets.default_car(), 10.0)
         >>> fig = manoeuvre_figure(res, "brake stop")
+        >>> type(fig).__name__
+        'Figure'
     """
     import numpy as np
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from diffveh.driving import speed_profile as sp
-from diffveh.driving.track import Track, raw_curvature
+from diffveh.driving.centreline import raw_curvature
+from diffveh.driving.track import Track
 from diffveh.io.track_io import RawTrack
 from diffveh.plot import figure
 

@@ -1,4 +1,4 @@
-"""Costs of a lap for the optimiser (SPEC sec. 7): pure, jit-able, differentiable.
+"""Costs of a lap for the optimiser (docs/physics.md sec. 10): pure, jit-able, differentiable.
 
 * ``lap_time`` [s]: the interpolated finish-line crossing (``t_max`` if the lap is not
   finished, which has zero gradient: keep the penalty weight high enough to stay on track);
@@ -11,9 +11,14 @@
 
 The default objective is their weighted sum with :class:`CostWeights`.
 
-Example:
-    >>> res = simulate.simulate_lap(car, drv, trk)
-    >>> j = objective(res, CostWeights())
+Example: the objective of a lap's :class:`~diffveh.sim.simulate.LapResult`
+(``objective(simulate_lap(car, driver, track), CostWeights())``) reads only these four
+fields, so any object with them shows the arithmetic:
+    >>> from types import SimpleNamespace
+    >>> res = SimpleNamespace(lap_time=80.0, rms_offset=0.1, smooth_max_offset=0.3,
+    ...                       track_limit_penalty=0.0)
+    >>> round(float(objective(res, CostWeights())), 6)  # 80 s + 10 s/m * 0.1 m
+    81.0
 """
 
 from __future__ import annotations

@@ -20,7 +20,8 @@ as they are.
 
 Example:
     >>> run = sharded(lambda a, x: a * x, n_shared=1)
-    >>> run(2.0, jnp.arange(5.0))   # split over the devices, equal to 2.0 * arange(5)
+    >>> [float(y) for y in run(2.0, jnp.arange(5.0))]  # split over the devices
+    [0.0, 2.0, 4.0, 6.0, 8.0]
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""Test configuration: float64 everywhere, and the slow-test switch.
+"""pytest configuration for the tests and the doctests: float64, XLA flags, compilation cache,
+the slow-test switch, and what is not collected.
+
+At the repository root so that it applies to ``tests/`` and to the doctests of ``diffveh/`` and
+``optimise/`` alike (``testpaths`` and ``--doctest-modules`` in pyproject.toml).
 
 Slow tests (full laps, long manoeuvres) are marked ``@pytest.mark.slow``. They are skipped in a
 plain local ``pytest`` run and run when ``CI=true`` (as in ``.ci/run``) or ``DIFFVEH_SLOW=1``.
@@ -7,14 +11,13 @@ plain local ``pytest`` run and run when ``CI=true`` (as in ``.ci/run``) or ``DIF
 import os
 import tempfile
 
-# The XLA CPU flag the command line sets (diffveh/cli.py; docs/performance.md): small while
-# loops (the jacking fixed point) run inline instead of as separate thunks, 1.5x faster laps.
-os.environ.setdefault(
-    "XLA_FLAGS", "--xla_backend_extra_options=xla_cpu_small_while_loop_byte_threshold=1000000000"
-)
-
 import jax
 import pytest
+
+from diffveh.numerics import xla
+
+# The XLA flags of the command line (diffveh.numerics.xla): before the first JAX computation.
+xla.configure()
 
 jax.config.update("jax_enable_x64", True)
 # A persistent compilation cache shared by the test processes (and by later runs): a lap
@@ -24,6 +27,11 @@ jax.config.update(
     os.environ.get("DIFFVEH_JAX_CACHE", os.path.join(tempfile.gettempdir(), "diffveh-jax-cache")),
 )
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+
+# Not collected, not even by ``pytest --doctest-modules .``: the study and tool scripts run
+# their work on import, the notebooks are executed by tests/test_notebooks.py, and
+# ``python -m diffveh.cli`` is the command line itself.
+collect_ignore = ["studies", "scripts", "notebooks", "diffveh/cli/__main__.py"]
 
 
 def _run_slow() -> bool:
