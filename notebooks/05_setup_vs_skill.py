@@ -50,28 +50,18 @@
 # %%
 # %matplotlib inline
 import itertools
-import os
 
-import jax
-import matplotlib
 from IPython.display import Markdown, display
 
 from diffveh.driving import driver as drv
 from diffveh.io import presets
-from diffveh.numerics import xla
 from optimise import population
 from optimise.plots import study_figures
+from studies import notebook_setup
 from studies.thesis import markdown_table
 
-xla.configure()  # diffveh's XLA flag (docs/performance.md), before the first JAX computation
-jax.config.update("jax_enable_x64", True)  # float64 throughout (the library never sets it)
-matplotlib.rcParams["figure.dpi"] = 72  # modest figures: the notebook is committed with them
-
-# DIFFVEH_NB_QUICK: "1" (the default, what CI runs) the quick settings, "0" the full ones
-_quick = os.environ.get("DIFFVEH_NB_QUICK", "1")
-if _quick not in ("0", "1"):
-    raise ValueError(f"DIFFVEH_NB_QUICK must be 0 or 1, not {_quick!r}")
-QUICK = _quick == "1"
+# the XLA flag, float64, 72 dpi figures; DIFFVEH_NB_QUICK: "1" (default, CI) quick, "0" full
+QUICK = notebook_setup.configure()
 print("quick settings" if QUICK else "full settings")
 
 # %% [markdown]
