@@ -1,4 +1,4 @@
-"""Reading and validating track files (I/O only; the geometry processing is in ``track.py``).
+"""Reading and validating track files (I/O only; the geometry: :mod:`diffveh.driving.centreline`).
 
 Two layouts are accepted (docs/physics.md sec. 6), comma- or semicolon-separated, ``#`` comments:
 

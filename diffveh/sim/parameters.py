@@ -1,4 +1,4 @@
-"""The optimisable parameters, their documented bounds, and a bounded reparametrisation.
+"""The parameters a sweep or the optimiser can move: their names, documented bounds and units.
 
 Names (docs/optimisation.md) and bounds:
 
