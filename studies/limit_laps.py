@@ -16,7 +16,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path
@@ -32,6 +31,7 @@ from diffveh.io import presets, track_io
 from diffveh.io.output import write_new_json
 from diffveh.model import envelope
 from diffveh.sim import simulate
+from diffveh.sim.metrics import finite_or_none
 
 CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50)
 
@@ -42,11 +42,6 @@ def _variant(text: str) -> dict:
         key, _, value = item.partition("=")
         out[key] = value if key in ("speed_law", "law", "profile") else float(value)
     return out
-
-
-def _num(x):
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def main(argv=None) -> int:
@@ -113,8 +108,8 @@ def main(argv=None) -> int:
                     "completed": bool(res.completed),
                     "off_track": bool(res.off_track),
                     "spun": bool(res.spun),
-                    "max_abs_offset_m": _num(res.max_abs_offset),
-                    "rms_offset_m": _num(res.rms_offset),
+                    "max_abs_offset_m": finite_or_none(res.max_abs_offset),
+                    "rms_offset_m": finite_or_none(res.rms_offset),
                 }
             )
         print(f"  ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)

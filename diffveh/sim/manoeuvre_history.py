@@ -14,9 +14,10 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
+
+from diffveh.sim.metrics import finite_or_none
 
 __all__ = ["History", "summary_dict"]
 
@@ -63,11 +64,8 @@ class History:
 
 
 def _json_float(x):
-    """A float for strict JSON: None for NaN / inf / None."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
+    """A float for strict JSON: None for NaN / inf / None (``metrics.finite_or_none``)."""
+    return None if x is None else finite_or_none(x, None)
 
 
 def _json_list(values):
