@@ -50,6 +50,7 @@ from diffveh.numerics.safe import safe_atan2
 
 __all__ = [
     "DEFAULT_CONFIG",
+    "check_geometry",
     "circle_points",
     "close_loop",
     "polygon_length",
@@ -57,6 +58,71 @@ __all__ = [
     "raw_curvature",
     "stadium_points",
 ]
+
+
+# --------------------------------------------------------------------------------------------
+# Plausibility of the geometry (concrete arrays)
+
+#: [m] closed length accepted for a road circuit: from a small karting loop (the smallest
+#: shipped circuit, Norisring, is 2.3 km; karting tracks are 0.3-1.5 km) to beyond the longest
+#: road courses (Nordschleife 21 km, Isle of Man TT 61 km). A track in kilometres or degrees is
+#: far shorter, one in millimetres far longer.
+TRACK_LENGTH_RANGE_M = (100.0, 100_000.0)
+#: [m] median spacing of consecutive points accepted (the shipped files have 5 m): finer than
+#: 5 cm is below any survey, coarser than 100 m cannot describe a corner.
+POINT_SPACING_RANGE_M = (0.05, 100.0)
+#: Unit names and their factor to metres, tried when a centreline is implausible in metres.
+_UNIT_GUESSES = (("degrees (lat/lon)", 111_320.0), ("kilometres", 1000.0), ("millimetres", 1e-3))
+
+
+def _plausible(length, spacing) -> bool:
+    lo, hi = TRACK_LENGTH_RANGE_M
+    slo, shi = POINT_SPACING_RANGE_M
+    return lo <= length <= hi and slo <= spacing <= shi
+
+
+def check_geometry(xy, where: str = "track centreline") -> None:
+    """Reject a centreline whose size is not that of a road circuit in metres.
+
+    The closed length must lie in :data:`TRACK_LENGTH_RANGE_M` and the median spacing of
+    consecutive points in :data:`POINT_SPACING_RANGE_M`; otherwise the message says what was
+    found and, when rescaling to metres would make it plausible, which unit the file looks
+    like (degrees, kilometres or millimetres).
+
+    Args:
+        xy: (N, 2) [m] concrete points, N >= 2.
+        where: what to name in the message (a file and its columns).
+
+    Raises:
+        ValueError: implausible length or spacing.
+
+    Example:
+        >>> try:  # a 5 km ring given in kilometres
+        ...     check_geometry(circle_points(0.8, 1000), "ring.csv")
+        ... except ValueError as err:
+        ...     print(str(err).split(": ")[2])
+        looks like kilometres; expected metres
+    """
+    xy = np.asarray(xy, dtype=float)
+    length = polygon_length(xy)
+    spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+    if _plausible(length, spacing):
+        return
+    extent = np.ptp(xy, axis=0)
+    lo, hi = TRACK_LENGTH_RANGE_M
+    slo, shi = POINT_SPACING_RANGE_M
+    guesses = [
+        unit
+        for unit, factor in _UNIT_GUESSES
+        if _plausible(length * factor, spacing * factor)
+        and (factor != 111_320.0 or float(np.abs(xy).max()) <= 180.0)
+    ]
+    hint = f": looks like {' or '.join(guesses)}" if guesses else ""
+    raise ValueError(
+        f"{where}: the centreline is {length:.4g} long (extent {extent[0]:.4g} x "
+        f"{extent[1]:.4g}, median point spacing {spacing:.3g}){hint}; expected metres: a "
+        f"closed length of {lo:g} m to {hi:g} m with points every {slo:g} m to {shi:g} m"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -147,6 +213,10 @@ def process(xy, w_right, w_left, config: TrackConfig = DEFAULT_CONFIG, *, correc
     Returns:
         The processed :class:`Track`.
 
+    Raises:
+        ValueError: a centreline that is not a road circuit in metres (:func:`check_geometry`)
+            or a smoothing cut-off over half its length.
+
     Example:
         >>> from diffveh.io import track_io
         >>> raw = track_io.read_track_csv(track_io.resolve_track("Monza"))
@@ -154,8 +224,16 @@ def process(xy, w_right, w_left, config: TrackConfig = DEFAULT_CONFIG, *, correc
         >>> bool(abs(trk.length - polygon_length(raw.xy)) < 0.01 * trk.length)
         True
     """
+    check_geometry(xy)
+    length = polygon_length(xy)
+    if config.smoothing_wavelength_m > 0.5 * length:
+        raise ValueError(
+            f"TrackConfig.smoothing_wavelength_m (--smoothing-wavelength) = "
+            f"{config.smoothing_wavelength_m:g} m: expected at most half the track's length "
+            f"{length:.4g} m (a longer cut-off removes the track's shape)"
+        )
     xy = jnp.asarray(xy)
-    m = max(round(polygon_length(xy) / config.ds_m), 8)
+    m = max(round(length / config.ds_m), 8)
     return _process(
         xy,
         jnp.asarray(w_right, dtype=xy.dtype),

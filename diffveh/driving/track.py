@@ -21,6 +21,8 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 
 import jax
 import jax.numpy as jnp
@@ -29,6 +31,9 @@ import jax.numpy as jnp
 @dataclasses.dataclass(frozen=True)
 class TrackConfig:
     """Static settings of the track pre-processing (hashable).
+
+    Every field is checked on construction: a ``ValueError`` names the field, its command-line
+    flag and the accepted range (:data:`_CONFIG_RANGES`).
 
     Attributes:
         ds_m: () [m] target spacing of the resampled track.
@@ -43,6 +48,43 @@ class TrackConfig:
     smoothing_wavelength_m: float = 15.0
     oversample: int = 4
     projection_iterations: int = 4
+
+    def __post_init__(self):
+        for name, flag, lo, hi, unit, what in _CONFIG_RANGES:
+            value = getattr(self, name)
+            integer = name in ("oversample", "projection_iterations")
+            kind = numbers.Integral if integer else numbers.Real
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, kind)
+                or not math.isfinite(value)
+                or not lo <= value <= hi
+            ):
+                raise ValueError(
+                    f"TrackConfig.{name}{flag}: expected {'an integer' if integer else 'a number'}"
+                    f" in [{lo:g}, {hi:g}]{unit} ({what}), got {value!r}"
+                )
+
+
+#: (field, CLI flag, lowest, highest, unit, meaning) of every :class:`TrackConfig` field. The
+#: spacing stops at 5 cm (finer than any survey, and a 100 km track would need 2e6 samples) and
+#: 10 m (coarser than the shipped files' 5 m points: corners are lost); a cut-off over 1 km
+#: removes whole corners (40 m already costs the tightest ones 20-36 % of their curvature,
+#: docs/smoothing.md); :func:`diffveh.driving.centreline.process` also bounds it by the track
+#: length.
+_CONFIG_RANGES = (
+    ("ds_m", " (--ds)", 0.05, 10.0, " m", "resampling spacing"),
+    (
+        "smoothing_wavelength_m",
+        " (--smoothing-wavelength)",
+        0.0,
+        1000.0,
+        " m",
+        "smoothing cut-off wavelength, 0 = no smoothing",
+    ),
+    ("oversample", "", 1, 64, "", "resampling factor before filtering"),
+    ("projection_iterations", "", 0, 100, "", "Newton steps of to_track"),
+)
 
 
 @jax.tree_util.register_dataclass

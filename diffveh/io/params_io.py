@@ -259,11 +259,22 @@ def _check_consistency(params: VehicleParams, path, table) -> None:
 
 def read_toml(path: Path, what: str) -> dict:
     """The table of a TOML file; ``FileNotFoundError`` / ``ValueError`` naming the file."""
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder; expected a {what} (.toml)")
     if not path.is_file():
         raise FileNotFoundError(f"{path}: {what} not found")
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
+        # utf-8-sig: a byte-order mark (some Windows editors write one) is not TOML syntax
+        text = path.read_bytes().decode("utf-8-sig")
+    except OSError as err:
+        raise ValueError(f"{path}: cannot read the {what} ({err.strerror or err})") from None
+    except UnicodeDecodeError as err:
+        raise ValueError(
+            f"{path}: not UTF-8 text (byte {err.start}: {err.reason}); a {what} is TOML, which "
+            "is UTF-8 (save it as UTF-8)"
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML: {err}") from None
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from diffveh.driving.centreline import close_loop
+from diffveh.driving.centreline import check_geometry, close_loop
 
 #: Half width [m] used on each side for files without widths: 3.5 m, i.e. a 7 m two-lane road,
 #: slightly narrower than the narrowest racetrack-database circuit (7.4 m, Hockenheim).
@@ -94,6 +94,8 @@ def resolve_track(name_or_path: str | Path) -> Path:
     path = Path(text)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise TrackFileError(f"{path}: is a folder; expected a track CSV file")
     if path.suffix.lower() == ".csv" or "/" in text or path.exists():
         raise TrackFileError(f"{path}: track file not found")
     raise TrackFileError(
@@ -145,9 +147,11 @@ def read_track_csv(path: str | Path) -> RawTrack:
         The validated :class:`RawTrack`.
 
     Raises:
-        TrackFileError: missing or empty file, wrong column count, non-numeric or non-finite
-            values, negative widths, fewer than :data:`MIN_POINTS` points, duplicate
-            consecutive points, or a self-intersecting centreline.
+        TrackFileError: missing, binary or empty file, wrong column count, non-numeric or
+            non-finite values, negative widths, fewer than :data:`MIN_POINTS` points, a size
+            that is not a road circuit in metres (degrees, kilometres, millimetres:
+            :func:`diffveh.driving.centreline.check_geometry`), duplicate consecutive points,
+            or a self-intersecting centreline.
 
     Example:
         >>> raw = read_track_csv(resolve_track("Monza"))
@@ -155,12 +159,24 @@ def read_track_csv(path: str | Path) -> RawTrack:
         ((1159, 2), True)
     """
     path = Path(path)
+    if path.is_dir():
+        raise TrackFileError(f"{path}: is a folder; expected a track CSV file")
     if not path.is_file():
         raise TrackFileError(f"{path}: track file not found")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise TrackFileError(f"{path}: cannot read as UTF-8 text ({err})") from err
+        # utf-8-sig: a byte-order mark (spreadsheet exports) is not part of the first cell
+        text = path.read_bytes().decode("utf-8-sig")
+    except OSError as err:
+        raise TrackFileError(f"{path}: cannot read the file ({err.strerror or err})") from None
+    except UnicodeDecodeError as err:
+        raise TrackFileError(
+            f"{path}: not UTF-8 text (byte {err.start}: {err.reason}); expected a CSV text "
+            "file of x_m,y_m[,...] rows"
+        ) from None
+    if "\x00" in text:
+        raise TrackFileError(
+            f"{path}: a binary file (NUL bytes); expected a CSV text file of x_m,y_m[,...] rows"
+        )
     rows = _parse_rows(path, text)
     if not rows:
         raise TrackFileError(f"{path}: empty track file (expected rows of x_m,y_m[,...])")
@@ -215,6 +231,10 @@ def read_track_csv(path: str | Path) -> RawTrack:
         raise TrackFileError(
             f"{path}: {len(xy)} points; a closed track needs at least {MIN_POINTS}"
         )
+    try:
+        check_geometry(xy, f"{path}, columns 1-2 (x_m, y_m)")
+    except ValueError as err:
+        raise TrackFileError(str(err)) from None
     step = np.linalg.norm(np.diff(xy, axis=0), axis=1)
     dup = np.flatnonzero(step <= 1e-9 * max(1.0, float(np.abs(xy).max())))
     if dup.size:
@@ -271,5 +291,8 @@ def load_track(name_or_path, config=None):
 
     raw = read_track_csv(resolve_track(name_or_path))
     cfg = TrackConfig() if config is None else config
-    track = process(raw.xy, raw.w_right, raw.w_left, cfg, correct_widths=raw.has_widths)
+    try:
+        track = process(raw.xy, raw.w_right, raw.w_left, cfg, correct_widths=raw.has_widths)
+    except ValueError as err:  # a setting that does not suit this track
+        raise TrackFileError(f"{raw.path}: {err}") from None
     return track, raw
