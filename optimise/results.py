@@ -32,7 +32,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from diffveh.io.output import write_new_json
+from diffveh.io.output import dumps, write_new_json
 
 FORMAT = "diffveh-optimise/1"
 RESULTS = "results.json"
@@ -61,6 +61,9 @@ def write_results(out_dir: str | os.PathLike, results: dict) -> Path:
 def write_checkpoint(out_dir: str | os.PathLike, results: dict) -> Path:
     """Atomically (re)write ``DIR/checkpoint.json``: a temporary file renamed over it.
 
+    Strict JSON (:func:`diffveh.io.output.dumps`): a non-finite number (a NaN cost of a failed
+    lap) is written as ``null`` and listed under ``"null_values"``.
+
     This is the one file the optimiser replaces, and only its own: the folder was checked to
     be free of results when the run started.
     """
@@ -70,8 +73,7 @@ def write_checkpoint(out_dir: str | os.PathLike, results: dict) -> Path:
     fd, tmp = tempfile.mkstemp(dir=out, prefix=".checkpoint.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(results, fh, indent=1)
-            fh.write("\n")
+            fh.write(dumps(results, indent=1) + "\n")  # strict JSON, as results.json
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)

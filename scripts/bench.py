@@ -23,20 +23,27 @@ unless ``XLA_FLAGS`` is already set):
   and a Python loop of jitted single steps; both over the first ``--baseline-s`` seconds of
   the lap, extrapolated to the lap's duration (float64).
 
-Prints one table per section and the ratios; ``--json`` writes every figure to a new file.
+Prints one table per section and the ratios; ``--json`` writes every figure to a new file
+(strict JSON: ``{"rows": [...]}``, a figure that is not a number is ``null`` and listed under
+``"null_values"``). Bad flags (a ``--json`` that cannot be written, a batch size or horizon out of
+range) are refused before anything runs; if the file cannot be written at the end, the rows are
+printed as JSON on stdout before the error.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import re
 import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from diffveh.io.output import check_output_file, dumps, write_new_json
 from diffveh.numerics import xla  # the flag only (no JAX computation in the parent)
 
 GRAD_NAMES = "roll_front_share,xi,omega,kp,a_lat_max,a_brake_max,a_drive_max"
@@ -275,8 +282,58 @@ def _child(section, env, **kw):
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr)
         raise SystemExit(f"bench: section {section} {kw} failed")
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
-    return out if isinstance(out, list) else [out]
+    return _rows_from_child(proc.stdout.strip().splitlines()[-1])
+
+
+def _rows_from_child(line: str) -> list[dict]:
+    """The rows of a child's strict-JSON line, its nulls for non-finite figures back to NaN.
+
+    Example:
+        >>> _rows_from_child('{"rows": [{"a": null, "b": 1}], "null_values": {"rows[0].a": "nan"}}')
+        [{'a': nan, 'b': 1}]
+    """
+    out = json.loads(line)
+    rows = out["rows"]
+    for where, what in out.get("null_values", {}).items():
+        m = re.fullmatch(r"rows\[(\d+)\]\.(\w+)", where)
+        if m:
+            rows[int(m.group(1))][m.group(2)] = float(what)
+    return rows
+
+
+def _child_line(out) -> str:
+    """One strict-JSON line of a child's result (a row or a list of rows)."""
+    return dumps({"rows": out if isinstance(out, list) else [out]}, indent=None)
+
+
+SECTIONS = tuple(CHILDREN)
+MAX_BATCH = 4096  # [laps] beyond it a batch's histories outgrow the memory of a workstation
+BASELINE_RANGE_S = (0.1, 60.0)  # [s] of simulated time for the baselines (both are slow)
+
+
+def _check_args(args) -> None:
+    """Every flag checked before anything runs (``ValueError`` naming the flag)."""
+    sections = [s for s in args.sections.split(",") if s]
+    unknown = [s for s in sections if s not in SECTIONS]
+    if not sections or unknown:
+        raise ValueError(
+            f"--sections {args.sections}: expected a comma-separated list of {', '.join(SECTIONS)}"
+        )
+    try:
+        batches = [int(b) for b in args.batches.split(",")]
+    except ValueError:
+        batches = []
+    if not batches or not all(1 <= b <= MAX_BATCH for b in batches):
+        raise ValueError(
+            f"--batches {args.batches}: expected comma-separated batch sizes in [1, {MAX_BATCH}]"
+        )
+    lo, hi = BASELINE_RANGE_S
+    if not (math.isfinite(args.baseline_s) and lo <= args.baseline_s <= hi):
+        raise ValueError(
+            f"--baseline-s {args.baseline_s}: expected a simulated time in [{lo:g}, {hi:g}] s"
+        )
+    if args.json is not None:
+        check_output_file(args.json, "--json", (".json",))
 
 
 def _peak_gflops() -> tuple[float, str]:
@@ -293,7 +350,7 @@ def _peak_gflops() -> tuple[float, str]:
     return cores * ghz * per_cycle, f"{cores} cores x {ghz:.2f} GHz x {per_cycle} FLOP/cycle"
 
 
-def main():
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--sections", default="lap,batch,grad,baselines")
     ap.add_argument("--track", default="windsor_f463")
@@ -304,13 +361,18 @@ def main():
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--dtype", default="float32", help=argparse.SUPPRESS)
     ap.add_argument("--mode", default="objective", help=argparse.SUPPRESS)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.child:
         out = CHILDREN[args.child](args)
-        print(json.dumps(out))
-        return
+        print(_child_line(out))
+        return 0
     if args.quick:
         args.batches, args.baseline_s = "1,8", 1.0
+    try:
+        _check_args(args)
+    except ValueError as err:
+        print(f"bench: error: {err}", file=sys.stderr)
+        return 2
     env = dict(os.environ)
     xla.configure(env)
     peak32, peak_how = _peak_gflops()
@@ -382,10 +444,14 @@ def main():
         )
     print(f"\nload average after: {os.getloadavg()}")
     if args.json:
-        from diffveh.io.output import write_new_json
-
-        print(f"wrote {write_new_json(args.json, rows)}")
+        try:
+            print(f"wrote {write_new_json(args.json, {'rows': rows})}")
+        except OSError as err:  # nothing measured is lost: the rows go to stdout first
+            print(dumps({"rows": rows}))
+            print(f"bench: error: --json: {err}", file=sys.stderr)
+            return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

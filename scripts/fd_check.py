@@ -17,10 +17,15 @@ RMS offset's differences missed the gradient by 9-15 % for the speed-profile lim
 
 A lap costs ~2-4 s on two CPU cores; the default run (7 parameters, 3 steps: 42 laps plus 7
 tangent laps) takes ~5 min.
+
+Every flag is checked before the first lap (``fd_check: error: ...``, exit status 2): ``--skill``
+in the driver's multiplier range, ``--steps`` in [1e-8, 0.1], ``--json`` a new strict-JSON file
+(never overwritten; if it cannot be written after all, the numbers are printed as JSON first).
 """
 
 import argparse
-import json
+import math
+import sys
 import time
 
 import jax
@@ -33,10 +38,35 @@ import numpy as np
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.io import params_io, track_io
+from diffveh.io.output import check_output_file, dumps, write_new_json
 from optimise import space as sp_space
 from optimise.problem import LapProblem
 
 OUTPUTS = ("lap_time", "rms_offset")
+#: Central-difference steps relative to the box width: above a tenth of the box the difference
+#: is no longer local (and x0 +- h w may leave the box); below 1e-8 the lap time's float64
+#: round-off (~1e-16 of ~100 s over h w) swamps it.
+STEP_RANGE = (1e-8, 0.1)
+
+
+def check_args(args):
+    """The checked ``(steps, names)`` of the command line; ``ValueError`` naming the flag."""
+    lo, hi = drv.MULTIPLIER_BOUNDS
+    if not (math.isfinite(args.skill) and lo <= args.skill <= hi):
+        raise ValueError(f"--skill {args.skill}: expected a mass multiplier in [{lo:g}, {hi:g}]")
+    try:
+        steps = tuple(float(s) for s in args.steps.split(","))
+    except ValueError:
+        steps = ()
+    if not steps or not all(STEP_RANGE[0] <= h <= STEP_RANGE[1] for h in steps):
+        raise ValueError(
+            f"--steps {args.steps}: expected comma-separated steps in "
+            f"[{STEP_RANGE[0]:g}, {STEP_RANGE[1]:g}] (relative to the box width)"
+        )
+    names = sp_space.check_names(args.names.split(","))
+    if args.json is not None:
+        check_output_file(args.json, "--json", (".json",))
+    return steps, names
 
 
 def fd_table(
@@ -133,7 +163,7 @@ def format_table(result) -> str:
     return "\n".join(lines)
 
 
-def main():
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--track", default="windsor_f463")
     ap.add_argument("--vehicle", default="default")
@@ -141,9 +171,13 @@ def main():
     ap.add_argument("--steps", default="1e-2,1e-3,1e-4", help="relative to the box width")
     ap.add_argument("--names", default=",".join(sp_space.NAMES))
     ap.add_argument("--json", default=None, help="also write the numbers to this file")
-    args = ap.parse_args()
-    steps = tuple(float(s) for s in args.steps.split(","))
-    names = sp_space.check_names(args.names.split(","))
+    args = ap.parse_args(argv)
+    try:
+        steps, names = check_args(args)
+        params_io.get_vehicle(args.vehicle)  # a wrong name fails now, not after the compile
+    except (ValueError, FileNotFoundError) as err:
+        print(f"fd_check: error: {err}", file=sys.stderr)
+        return 2
     res = fd_table(args.track, args.vehicle, args.skill, steps, names)
     print()
     print(
@@ -153,9 +187,14 @@ def main():
     print(format_table(res))
     print(f"({res['seconds']:.0f} s)")
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(res, fh, indent=1)
+        try:
+            print(f"wrote {write_new_json(args.json, res)}")
+        except OSError as err:  # nothing computed is lost: the numbers go to stdout first
+            print(dumps(res))
+            print(f"fd_check: error: --json: {err}", file=sys.stderr)
+            return 1
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -207,6 +207,22 @@ def _device_ids(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated integers") from None
 
 
+def _check_args(args) -> None:
+    """The distributed options' ranges (``ValueError`` naming the flag, the value, the range)."""
+    n, pid = args.num_processes, args.process_id
+    if n is not None and n < 1:
+        raise ValueError(f"--num-processes {n}: expected a whole number >= 1")
+    if pid is not None and pid < 0:
+        raise ValueError(f"--process-id {pid}: expected a whole number >= 0")
+    if n is not None and pid is not None and pid >= n:
+        raise ValueError(f"--process-id {pid}: expected 0..{n - 1} (--num-processes {n})")
+    ids = args.local_device_ids
+    if ids is not None:
+        if not ids or min(ids) < 0 or len(set(ids)) != len(ids):
+            text = ",".join(map(str, ids))
+            raise ValueError(f"--local-device-ids {text!r}: expected distinct device indices >= 0")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The distributed options; every other argument is passed to ``diffveh sweep``."""
     p = argparse.ArgumentParser(
@@ -248,6 +264,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit status (2 for a bad setting, as ``diffveh``).
     """
     args, rest = build_parser().parse_known_args(argv)
+    try:
+        _check_args(args)
+    except ValueError as err:  # before joining: every process refuses the same settings
+        print(f"diffveh: error: {err}", file=sys.stderr)
+        return 2
     xla.configure()  # before JAX's backend starts
     try:
         info = initialize(

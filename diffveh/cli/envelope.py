@@ -7,21 +7,21 @@ Registered into the main command line by ``diffveh.cli`` through :func:`register
 
 ``envelope`` prints the limits at each grid speed (:mod:`diffveh.model.envelope`); ``qss`` the
 quasi-steady-state lap time of a track driven on the car's envelope
-(:func:`diffveh.driving.speed_profile.envelope_profile`). Bad input is a one-line ``ValueError``
-(exit status 2 via ``diffveh.cli``); figures go to new files only.
+(:func:`diffveh.driving.speed_profile.envelope_profile`). Bad input, including a ``--plot``
+that cannot be written, is a one-line ``ValueError`` before any computation (exit status 2 via
+``diffveh.cli``); figures go to new files only, and if one cannot be written after all, the
+results are printed first. ``--json`` is strict JSON (non-finite values are ``null`` and listed
+under ``"null_values"``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
 
 __all__ = ["register", "run_envelope", "run_qss"]
-
-_FIGURES = (".png", ".pdf", ".svg")
 
 
 def register(subparsers) -> None:
@@ -82,8 +82,36 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _check_plot(path):
-    if path is not None and not str(path).lower().endswith(_FIGURES):
-        raise ValueError(f"--plot {path}: expected a .png, .pdf or .svg file name")
+    """Refuse, before any computation, a ``--plot`` that cannot be written (``ValueError``)."""
+    from diffveh.io.output import FIGURE_SUFFIXES, check_output_file
+
+    if path is not None:
+        check_output_file(path, "--plot", FIGURE_SUFFIXES)
+
+
+def _save_plot(result: dict, make_figure, path) -> OSError | None:
+    """Write the figure to ``path`` (its name under ``result["plot"]``); a write failure is
+    returned (and noted under ``result["plot_error"]``) so that the results are printed first."""
+    from diffveh.io.output import save_figure
+
+    try:
+        result["plot"] = str(save_figure(make_figure(), path))
+    except OSError as err:
+        result["plot_error"] = str(err)
+        return err
+    return None
+
+
+def _finish(result: dict, as_json: bool, print_text, write_error) -> int:
+    from diffveh.io.output import dumps
+
+    if as_json:
+        print(dumps(result))
+    else:
+        print_text()
+    if write_error is not None:
+        raise ValueError(f"--plot: {write_error}")
+    return 0
 
 
 def _envelope(args):
@@ -99,7 +127,8 @@ def _round(values, digits=4):
     out = []
     for x in values:
         x = float(x)
-        out.append(round(x, digits) if math.isfinite(x) else None)
+        # non-finite values stay (strict JSON output: null, listed under null_values)
+        out.append(round(x, digits) if math.isfinite(x) else x)
     return out
 
 
@@ -122,28 +151,30 @@ def run_envelope(args) -> int:
         "combined_brake_mps2": [_round(row) for row in env.max_brake],
         "wall_time_s": round(elapsed, 2),
     }
+    write_error = None
     if args.plot:
-        from diffveh.io.output import save_figure
         from diffveh.plot import envelope as plot_envelope
 
         title = f"g-g-v envelope of {args.vehicle}"
-        result["plot"] = str(save_figure(plot_envelope.envelope_figure(env, title), args.plot))
-    if args.json:
-        print(json.dumps(result, indent=2, allow_nan=False))
-        return 0
-    print(f"vehicle {args.vehicle} ({elapsed:.1f} s; wheel split {args.wheel_split})")
-    print("  speed [m/s]  lateral [m/s^2]  drive [m/s^2]  braking [m/s^2]")
-    for v, lat, drive, brake in zip(
-        result["speeds_mps"],
-        result["max_lateral_mps2"],
-        result["max_drive_mps2"],
-        result["max_brake_mps2"],
-        strict=True,
-    ):
-        print(f"  {v:11.1f}  {lat:15.3f}  {drive:13.3f}  {brake:15.3f}")
-    if args.plot:
-        print(f"wrote {result['plot']}")
-    return 0
+        write_error = _save_plot(
+            result, lambda: plot_envelope.envelope_figure(env, title), args.plot
+        )
+
+    def text():
+        print(f"vehicle {args.vehicle} ({elapsed:.1f} s; wheel split {args.wheel_split})")
+        print("  speed [m/s]  lateral [m/s^2]  drive [m/s^2]  braking [m/s^2]")
+        for v, lat, drive, brake in zip(
+            result["speeds_mps"],
+            result["max_lateral_mps2"],
+            result["max_drive_mps2"],
+            result["max_brake_mps2"],
+            strict=True,
+        ):
+            print(f"  {v:11.1f}  {lat:15.3f}  {drive:13.3f}  {brake:15.3f}")
+        if "plot" in result:
+            print(f"wrote {result['plot']}")
+
+    return _finish(result, args.json, text, write_error)
 
 
 def run_qss(args) -> int:
@@ -153,9 +184,9 @@ def run_qss(args) -> int:
     from diffveh.io import track_io
 
     lo, hi = drv.BOUNDS["aggression"]
-    if not lo <= args.aggression <= hi:
+    if not lo <= args.aggression <= hi:  # also refuses nan and inf
         raise ValueError(f"--aggression {args.aggression}: expected a fraction in [{lo}, {hi}]")
-    _check_plot(args.plot)
+    _check_plot(args.plot)  # before the track is read and the envelope computed
     track, raw = track_io.load_track(args.track)
     print(f"qss: {raw.name}, {args.vehicle} ...", file=sys.stderr, flush=True)
     _, env = _envelope(args)
@@ -170,19 +201,21 @@ def run_qss(args) -> int:
         "max_speed_mps": round(float(v.max()), 3),
         "min_speed_mps": round(float(v.min()), 3),
     }
+    write_error = None
     if args.plot:
-        from diffveh.io.output import save_figure
         from diffveh.plot import envelope as plot_envelope
 
         title = f"QSS profile, {raw.name}, {args.vehicle}, aggression {args.aggression:g}"
-        result["plot"] = str(save_figure(plot_envelope.qss_figure(track, v, title), args.plot))
-    if args.json:
-        print(json.dumps(result, indent=2, allow_nan=False))
-        return 0
-    print(
-        f"{raw.name}: QSS lap {result['lap_time_s']} s on {args.vehicle} at aggression "
-        f"{args.aggression:g} (speed {result['min_speed_mps']}-{result['max_speed_mps']} m/s)"
-    )
-    if args.plot:
-        print(f"wrote {result['plot']}")
-    return 0
+        write_error = _save_plot(
+            result, lambda: plot_envelope.qss_figure(track, v, title), args.plot
+        )
+
+    def text():
+        print(
+            f"{raw.name}: QSS lap {result['lap_time_s']} s on {args.vehicle} at aggression "
+            f"{args.aggression:g} (speed {result['min_speed_mps']}-{result['max_speed_mps']} m/s)"
+        )
+        if "plot" in result:
+            print(f"wrote {result['plot']}")
+
+    return _finish(result, args.json, text, write_error)

@@ -13,15 +13,16 @@ brake stop; ``--steer-deg`` the road-wheel angle that gives 4 m/s^2 of steady la
 acceleration in the linear bicycle model at the test speed (the ISO 7401 reference level,
 :func:`diffveh.sim.manoeuvres.default_steer`); ``--frequency-hz`` 1 Hz; ``--pedal`` -1 (full
 brake); explicit Euler at 2 ms. ``--json`` prints one strict-JSON object (no NaN: undefined
-figures are ``null``); ``--plot`` writes the time histories (never overwriting a file).
-Errors in the input raise ``ValueError`` (one ``diffveh: error:`` line, exit status 2 via
-``diffveh.cli``).
+figures are ``null``, and non-finite ones are also listed under ``"null_values"``); ``--plot``
+writes the time histories (never overwriting a file). Errors in the input (a number outside its
+range, a ``--plot`` that cannot be written) raise ``ValueError`` before any computation (one
+``diffveh: error:`` line, exit status 2 via ``diffveh.cli``); if the figure cannot be written
+after the run, the results are printed first, then the error.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 
@@ -32,6 +33,20 @@ __all__ = ["register", "run_manoeuvre"]
 KINDS = ("step-steer", "sine-steer", "brake")
 _DEFAULT_STEER_SPEED = 20.0  # [m/s]
 _DEFAULT_BRAKE_SPEED = 100.0 / 3.6  # [m/s], the usual 100-0 km/h figure
+#: [m/s] slowest test speed: below walking pace the tyres' slip angles and ratios (v/u, slip
+#: over |u|) are ill-conditioned and none of the three tests means anything.
+MIN_SPEED_MPS = 1.0
+#: [s] smallest integrator step: 1/200 of the 2 ms default, far below every time constant of
+#: the model (tyre relaxation, wheel spin, ~1 ms and up).
+MIN_DT_S = 1e-5
+#: [Hz] lowest sine-steer frequency: the run is at least 3 periods (60 s at 0.05 Hz); ISO
+#: 7401's frequency response starts at 0.1 Hz.
+MIN_FREQUENCY_HZ = 0.05
+#: [-] lightest brake pedal: at 5 % a stop from 100 km/h already takes about a minute of
+#: simulated time; below it the rolling resistance, not the brake, stops the car.
+MIN_PEDAL = 0.05
+#: most integrator steps of one run (a few minutes of computing at the explicit-Euler cost).
+MAX_STEPS = 2_000_000
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -64,7 +79,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         "--speed",
         type=float,
         default=None,
-        help="[m/s] test speed in (0, 100]; default 20 (steering) or 27.78 = 100 km/h (brake)",
+        help="[m/s] test speed in [1, 100]; default 20 (steering) or 27.78 = 100 km/h (brake)",
     )
     p.add_argument(
         "--steer-deg",
@@ -74,12 +89,20 @@ def register(subparsers) -> argparse.ArgumentParser:
         "4 m/s^2 in the linear model",
     )
     p.add_argument(
-        "--frequency-hz", type=float, default=None, help="[Hz] sine-steer frequency (default 1)"
+        "--frequency-hz",
+        type=float,
+        default=None,
+        help="[Hz] sine-steer frequency in [0.05, 5] (default 1)",
     )
     p.add_argument(
-        "--pedal", type=float, default=None, help="brake pedal in [-1, 0) (default -1, full)"
+        "--pedal", type=float, default=None, help="brake pedal in [-1, -0.05] (default -1, full)"
     )
-    p.add_argument("--duration", type=float, default=None, help="[s] simulated time (optional)")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="[s] simulated time in (0, 600] (step steer: >= 2.6; optional)",
+    )
     p.add_argument(
         "--fixed-pedal",
         action="store_true",
@@ -87,7 +110,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         "of holding the speed",
     )
     p.add_argument(
-        "--dt", type=float, default=integrate.DEFAULT_DT, help="[s] integrator step in (0, 0.01]"
+        "--dt", type=float, default=integrate.DEFAULT_DT, help="[s] integrator step in [1e-5, 0.01]"
     )
     p.add_argument(
         "--method", default=integrate.DEFAULT_METHOD, help="integrator: euler, heun or rk4"
@@ -105,6 +128,7 @@ def _only_for(args, flag: str, value, kinds: tuple[str, ...]) -> None:
 
 def _validate(args):
     """The car and the checked numbers of the command line (``ValueError`` naming the flag)."""
+    from diffveh.io.output import FIGURE_SUFFIXES, check_output_file
     from diffveh.io.params_io import get_vehicle
     from diffveh.sim import manoeuvres as mn
 
@@ -116,10 +140,19 @@ def _validate(args):
         raise ValueError("--fixed-pedal applies to step-steer and sine-steer only, not to brake")
     default_speed = _DEFAULT_BRAKE_SPEED if args.kind == "brake" else _DEFAULT_STEER_SPEED
     speed = mn.check_speed(default_speed if args.speed is None else args.speed, "--speed")
+    if speed < MIN_SPEED_MPS:
+        raise ValueError(
+            f"--speed {args.speed}: expected a speed in [{MIN_SPEED_MPS:g}, "
+            f"{mn.MAX_SPEED_MPS:g}] m/s"
+        )
     dt = mn.check_dt(args.dt, "--dt")
+    if dt < MIN_DT_S:
+        raise ValueError(
+            f"--dt {args.dt}: expected a time step in [{MIN_DT_S:g}, {mn.MAX_DT_S:g}] s"
+        )
     method = mn.check_method(args.method, "--method")
-    if args.plot and not str(args.plot).lower().endswith((".png", ".pdf", ".svg")):
-        raise ValueError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
+    if args.plot is not None:  # before any computation, as every other mistake
+        check_output_file(args.plot, "--plot", FIGURE_SUFFIXES)
     params = get_vehicle(args.vehicle)
     run = {"speed": speed, "dt": dt, "method": method}
     if args.kind != "brake":
@@ -130,17 +163,56 @@ def _validate(args):
     if args.kind == "sine-steer":
         freq = 1.0 if args.frequency_hz is None else args.frequency_hz
         run["frequency"] = mn.check_frequency(freq, "--frequency-hz")
+        if run["frequency"] < MIN_FREQUENCY_HZ:
+            raise ValueError(
+                f"--frequency-hz {args.frequency_hz}: expected a frequency in "
+                f"[{MIN_FREQUENCY_HZ:g}, {mn.MAX_FREQUENCY_HZ:g}] Hz"
+            )
     if args.kind == "brake":
         pedal = -1.0 if args.pedal is None else float(args.pedal)
-        if not (math.isfinite(pedal) and -1.0 <= pedal < 0.0):
-            raise ValueError(f"--pedal {args.pedal}: expected a brake pedal in [-1, 0)")
+        if not (math.isfinite(pedal) and -1.0 <= pedal <= -MIN_PEDAL):
+            raise ValueError(
+                f"--pedal {args.pedal}: expected a brake pedal in [-1, -{MIN_PEDAL:g}] "
+                "(-1 = full brake)"
+            )
         run["pedal"] = pedal
     if args.duration is not None:
         duration = float(args.duration)
-        if not (math.isfinite(duration) and 0 < duration <= 600):
-            raise ValueError(f"--duration {args.duration}: expected a time in (0, 600] s")
+        shortest = _STEP_SETTLE_S if args.kind == "step-steer" else 0.0
+        if not (math.isfinite(duration) and shortest <= duration <= 600 and duration > 0):
+            lo = f"[{shortest:g}" if shortest else "(0"
+            raise ValueError(f"--duration {args.duration}: expected a time in {lo}, 600] s")
         run["duration"] = duration
+    simulated = _simulated_s(args.kind, params, run)
+    steps = simulated / dt
+    if steps > MAX_STEPS:
+        raise ValueError(
+            f"--dt {args.dt}: {steps:.3g} steps for {simulated:g} s of "
+            f"simulated time; at most {MAX_STEPS:.0e} (raise --dt or shorten the run)"
+        )
     return params, run
+
+
+#: [s] shortest step-steer run: the step at 0.5 s, its 0.1 s ramp and 2 s of settling
+#: (:func:`diffveh.sim.manoeuvres.step_steer`'s defaults).
+_STEP_SETTLE_S = 2.6
+
+
+def _simulated_s(kind: str, params, run: dict) -> float:
+    """[s] simulated time of the run (the library's defaults where no --duration is given)."""
+    if kind == "step-steer":
+        return run.get("duration", 6.0)
+    if kind == "sine-steer":  # the library's default: >= 2 s skipped, >= 3 s fitted
+        f = run["frequency"]
+        return (max(2, math.ceil(2.0 * f - 1e-9)) + max(1, math.ceil(3.0 * f - 1e-9))) / f
+    if "duration" in run:
+        return run["duration"]
+    decel = (
+        abs(run["pedal"])
+        * float(params.brakes.brake_torque_max)
+        / (float(params.mass) * float(params.wheels.wheel_radius))
+    )
+    return run["speed"] / min(0.8 * decel, 5.0) + 3.0
 
 
 def _simulate(args, params, run):
@@ -247,6 +319,7 @@ def run_manoeuvre(args) -> int:
     if "steer_rad" in summary:
         summary["steer_deg"] = math.degrees(summary["steer_rad"])
     summary["wall_time_s"] = round(elapsed, 2)
+    write_error = None
     if args.plot:
         from diffveh.io.output import save_figure
 
@@ -255,11 +328,18 @@ def run_manoeuvre(args) -> int:
 
         phases.start("writing the plot")
         fig = manoeuvre_figure(result, title, float(params.wheels.wheel_radius))
-        summary["plot"] = str(save_figure(fig, args.plot))
+        try:
+            summary["plot"] = str(save_figure(fig, args.plot))
+        except OSError as err:  # the figures are printed all the same, then the error
+            write_error = err
+            summary["plot_error"] = str(err)
     phases.close()
     if args.json:
-        ordered = {"manoeuvre": summary.pop("manoeuvre"), **summary}
-        print(json.dumps(ordered, indent=2, allow_nan=False))
-        return 0
-    _print_text(args.kind, str(args.vehicle), summary)
+        from diffveh.io.output import dumps
+
+        print(dumps({"manoeuvre": summary.pop("manoeuvre"), **summary}))
+    else:
+        _print_text(args.kind, str(args.vehicle), summary)
+    if write_error is not None:
+        raise ValueError(f"--plot: {write_error}")
     return 0

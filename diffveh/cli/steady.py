@@ -8,14 +8,16 @@ Reports the understeer gradient at low lateral acceleration (fit of steer vs a_y
 0.5..3 m/s^2), the linear bicycle-model prediction beside it, the gradient near the limit, the
 maximum steady lateral acceleration and the roll gradient. ``--json`` prints one JSON object;
 ``--plot`` writes the handling diagram (steer vs a_y with the linear model line; never
-overwrites a file). Errors in the input raise ``ValueError`` (one line, exit status 2 via
-``diffveh.cli``).
+overwrites a file). Errors in the input (numbers outside their ranges, :data:`RADIUS_RANGE_M`
+and beside it; an output path that cannot be written) raise ``ValueError`` before the run (one
+line, exit status 2 via ``diffveh.cli``). The JSON is strict: a figure the run could not
+determine is ``null`` and listed under ``"null_values"``. If the figure cannot be written after
+the run, the results are printed first, then the error.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -48,55 +50,98 @@ def register(subparsers) -> argparse.ArgumentParser:
         default="default",
         help="preset name (default, understeer, oversteer) or a vehicle .toml file",
     )
-    p.add_argument("--radius", type=float, default=100.0, help="[m] circle radius (> 0)")
+    p.add_argument(
+        "--radius", type=float, default=100.0, help="[m] circle radius in [10, 1000] (default 100)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the handling diagram (.png/.pdf/.svg)")
     p.add_argument(
         "--speed-rate",
         type=float,
         default=0.12,
-        help="[m/s^2] rate of the speed ramp (smaller = closer to steady state, slower)",
+        help="[m/s^2] rate of the speed ramp in [0.01, 2] (smaller = closer to steady state, "
+        "slower)",
     )
     p.add_argument(
         "--ay-max",
         type=float,
         default=12.0,
-        help="[m/s^2] end of the lateral-acceleration ramp (beyond the limit by default)",
+        help="[m/s^2] end of the lateral-acceleration ramp in (0.5, 30] (beyond the limit by "
+        "default)",
     )
     p.set_defaults(func=run_steady_state)
     return p
 
 
+#: [m] accepted circle radii. Below 10 m the kinematic steer L/R of a 2.6 m wheelbase is
+#: already ~15 deg of the shipped cars' 25 deg max_steer (at 5 m it exceeds it: the circle
+#: cannot be held); ISO 4138 uses skid-pad circles of 30-100 m. Above 1 km the ramp needs
+#: more than 63 m/s (228 km/h) for the 4 m/s^2 point and 110 m/s for its 12 m/s^2 end, beyond a
+#: road car's top speed, and its simulated time grows as sqrt(R).
+RADIUS_RANGE_M = (10.0, 1000.0)
+#: [m/s^2] speed-ramp rates: below 0.01 the ramp is 12x slower than the (already
+#: quasi-static) default 0.12 without changing the figures; above 2 it is no longer
+#: quasi-static (and the drive force dwarfs the rolling resistance).
+SPEED_RATE_RANGE_MPS2 = (0.01, 2.0)
+#: [m/s^2] end of the lateral-acceleration ramp: above the 0.5 m/s^2 start of the fit range
+#: and at most 30 m/s^2 (3 g, beyond any car on these tyres).
+AY_MAX_RANGE_MPS2 = (0.5, 30.0)
+#: [s] longest simulated ramp accepted (at 1 ms RK4 steps, a few minutes of computing).
+MAX_SIMULATED_S = 3600.0
+
+
+def _number(flag: str, value, lo: float, hi: float, unit: str, what: str, *, open_lo=False):
+    """``value`` as a float in [lo, hi] (``open_lo``: (lo, hi]), else ``ValueError`` naming
+    the flag, the value and the range."""
+    x = float(value)
+    if not (math.isfinite(x) and (x > lo if open_lo else x >= lo) and x <= hi):
+        bracket = "(" if open_lo else "["
+        raise ValueError(
+            f"--{flag} {value}: expected a positive {what} in {bracket}{lo:g}, {hi:g}] {unit}"
+        )
+    return x
+
+
 def _validate(args):
+    """The car and the checked numbers of the command line; the output path is checked too,
+    so that every mistake is reported before the (long) run."""
+    from diffveh.io.output import FIGURE_SUFFIXES, check_output_file
     from diffveh.io.params_io import get_vehicle
 
-    radius = float(args.radius)
-    if not (math.isfinite(radius) and radius > 0):
-        raise ValueError(f"--radius {args.radius}: expected a positive radius in m")
-    if radius < 10:
-        raise ValueError(f"--radius {args.radius}: expected at least 10 m (a drivable circle)")
-    rate = float(args.speed_rate)
-    if not (math.isfinite(rate) and 0 < rate <= 2):
-        raise ValueError(f"--speed-rate {args.speed_rate}: expected a rate in (0, 2] m/s^2")
-    ay_max = float(args.ay_max)
-    if not (math.isfinite(ay_max) and 0.5 < ay_max <= 30):
-        raise ValueError(f"--ay-max {args.ay_max}: expected a lateral acceleration in (0.5, 30]")
-    if args.plot and not str(args.plot).lower().endswith((".png", ".pdf", ".svg")):
-        raise ValueError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
-    return get_vehicle(args.vehicle), radius, rate, ay_max
+    radius = _number("radius", args.radius, *RADIUS_RANGE_M, "m", "radius")
+    rate = _number(
+        "speed-rate", args.speed_rate, *SPEED_RATE_RANGE_MPS2, "m/s^2", "rate of the speed ramp"
+    )
+    ay_max = _number(
+        "ay-max", args.ay_max, *AY_MAX_RANGE_MPS2, "m/s^2", "lateral acceleration", open_lo=True
+    )
+    if args.plot is not None:
+        check_output_file(args.plot, "--plot", FIGURE_SUFFIXES)
+    params = get_vehicle(args.vehicle)
+    from diffveh.sim import steady_state as ss
+
+    cfg = ss.SteadyStateConfig(radius_m=radius, speed_rate_mps2=rate, ay_end_mps2=ay_max)
+    if cfg.duration_s > MAX_SIMULATED_S:
+        raise ValueError(
+            f"--radius {args.radius} --ay-max {args.ay_max} --speed-rate {args.speed_rate}: the "
+            f"ramp lasts {cfg.duration_s:.0f} s of simulated driving; at most "
+            f"{MAX_SIMULATED_S:g} s (raise --speed-rate or lower --radius / --ay-max)"
+        )
+    return params, cfg
 
 
 def run_steady_state(args) -> int:
     """Handler of ``diffveh steady-state`` (returns the exit status)."""
-    params, radius, rate, ay_max = _validate(args)
+    params, cfg = _validate(args)
+    radius = cfg.radius_m
 
     import jax
 
     jax.config.update("jax_enable_x64", True)
     from diffveh.cli.progress import Phases
+    from diffveh.io.output import dumps
     from diffveh.sim import steady_state as ss
 
-    cfg = ss.SteadyStateConfig(radius_m=radius, speed_rate_mps2=rate, ay_end_mps2=ay_max)
     phases = Phases("steady-state", 2 + bool(args.plot))
     phases.start(
         f"{args.vehicle} on a {radius:g} m circle, up to {cfg.duration_s:.0f} s of simulated "
@@ -110,17 +155,30 @@ def run_steady_state(args) -> int:
 
     result = {k: v for k, v in summary.items() if k != "curve"}
     result = {"vehicle": str(args.vehicle), **result, "wall_time_s": round(elapsed, 2)}
+    write_error = None
     if args.plot:
         from diffveh.io.output import save_figure
         from diffveh.plot.steady import handling_figure
 
         phases.start("writing the plot")
-        written = save_figure(handling_figure(summary, str(args.vehicle)), args.plot)
-        result["plot"] = str(written)
+        try:
+            result["plot"] = str(
+                save_figure(handling_figure(summary, str(args.vehicle)), args.plot)
+            )
+        except OSError as err:  # the figures are printed all the same, then the error
+            write_error = err
+            result["plot_error"] = str(err)
     phases.close()
     if args.json:
-        print(json.dumps(result, indent=2))
-        return 0
+        print(dumps(result))
+    else:
+        _print_text(args, radius, elapsed, result)
+    if write_error is not None:
+        raise ValueError(f"--plot: {write_error}")
+    return 0
+
+
+def _print_text(args, radius, elapsed, result) -> None:
     print(f"vehicle {args.vehicle}, radius {radius:g} m ({elapsed:.1f} s)")
     print(
         f"  understeer gradient (0.5..3 m/s^2): {result['understeer_gradient_deg_per_g']:8.3f}"
@@ -143,9 +201,8 @@ def run_steady_state(args) -> int:
     print("    a_y [m/s^2]  steer [deg]")
     for ay, steer in result["steer_vs_ay"]:
         print(f"    {ay:11.1f}  {steer:11.3f}")
-    if args.plot:
+    if "plot" in result:
         print(f"wrote {result['plot']}")
-    return 0
 
 
 def main(argv=None) -> int:

@@ -10,9 +10,13 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
+
+#: File suffixes of figures (matplotlib formats that open everywhere).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def _umask() -> int:
@@ -34,6 +38,75 @@ def _link_new(tmp: Path, target: Path) -> Path:
     raise FileExistsError(f"{target}: no free file name found beside it")
 
 
+def check_output_file(
+    path: str | os.PathLike, flag: str, suffixes: tuple[str, ...] | None = None
+) -> Path:
+    """Check, before any computation, that a new file can be written at ``path``.
+
+    The folder must exist already (it is not created for a single file) and be writable;
+    ``path`` must not be a folder; its suffix must be one of ``suffixes`` (lower case, with
+    the dot) if given. An existing file is fine: the output goes to a free name beside it.
+
+    Raises:
+        ValueError: naming ``flag``, the path, and what is expected.
+
+    Example:
+        >>> try:
+        ...     check_output_file("/nonexistent-folder/x.png", "--plot")
+        ... except ValueError as err:
+        ...     print(str(err)[:60])
+        --plot /nonexistent-folder/x.png: folder /nonexistent-folder
+    """
+    target = Path(path)
+    if suffixes is not None and target.suffix.lower() not in suffixes:
+        raise ValueError(f"{flag} {target}: expected a file name ending in {', '.join(suffixes)}")
+    if target.is_dir():
+        raise ValueError(f"{flag} {target}: is a folder; expected a file name")
+    _check_writable_folder(target.parent, flag, target, create=False)
+    return target
+
+
+def check_output_folder(path: str | os.PathLike, flag: str) -> Path:
+    """Check, before any computation, that results can go into the folder ``path``.
+
+    The folder may exist (it must then be a writable folder) or not (its parent must then
+    exist and be writable; the folder is created when the results are written).
+
+    Raises:
+        ValueError: naming ``flag``, the path, and what is expected.
+    """
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise ValueError(f"{flag} {target}: is an existing file; expected a folder for the results")
+    if target.is_dir():
+        _check_writable_folder(target, flag, target, create=False)
+    else:
+        _check_writable_folder(target.parent, flag, target, create=True)
+    return target
+
+
+def _check_writable_folder(folder: Path, flag: str, target: Path, *, create: bool) -> None:
+    folder = folder if str(folder) else Path(".")
+    if not folder.exists():
+        what = "its parent folder" if create else "folder"
+        raise ValueError(
+            f"{flag} {target}: {what} {folder} does not exist; create it first or pick an "
+            "existing folder"
+        )
+    if not folder.is_dir():
+        raise ValueError(f"{flag} {target}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {target}: folder {folder} is not writable")
+    try:  # os.access can say yes where writing fails (read-only or virtual file systems)
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".diffveh-probe.", suffix=".tmp")
+    except OSError as err:
+        raise ValueError(
+            f"{flag} {target}: cannot create files in {folder} ({err.strerror})"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
+
+
 def write_new_bytes(path: str | os.PathLike, data: bytes, *, exact: bool = False) -> Path:
     """Atomically write ``data`` to a new file at ``path`` (or a free name beside it).
 
@@ -46,10 +119,15 @@ def write_new_bytes(path: str | os.PathLike, data: bytes, *, exact: bool = False
         The path actually written.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    if exact and target.exists():
-        raise FileExistsError(f"{target}: already exists; refusing to overwrite it")
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if exact and target.exists():
+            raise FileExistsError(f"{target}: already exists; refusing to overwrite it")
+        fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except FileExistsError:
+        raise
+    except OSError as err:  # name the file asked for, not the temporary one
+        raise OSError(f"{target}: cannot write it ({err.strerror or err})") from None
     tmp = Path(tmp_name)
     try:
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
@@ -76,8 +154,51 @@ def write_new_text(path: str | os.PathLike, text: str, *, exact: bool = False) -
 
 
 def write_new_json(path: str | os.PathLike, obj, *, exact: bool = False) -> Path:
-    """Write ``obj`` as indented JSON to a new file; see :func:`write_new_bytes`."""
-    return write_new_text(path, json.dumps(obj, indent=2) + "\n", exact=exact)
+    """Write ``obj`` as indented strict JSON (:func:`dumps`) to a new file; see
+    :func:`write_new_bytes`."""
+    return write_new_text(path, dumps(obj) + "\n", exact=exact)
+
+
+def strict(obj, where: str = ""):
+    """``obj`` with every non-finite float replaced by None: ``(clean, nulls)`` where
+    ``nulls`` maps each replaced value's path (``a.b[2]``) to what it was ("nan", "inf",
+    "-inf"). Numpy scalars and arrays become Python floats and lists.
+
+    Example:
+        >>> strict({"a": 1.0, "b": [2.0, float("nan")], "c": float("inf")})
+        ({'a': 1.0, 'b': [2.0, None], 'c': None}, {'b[1]': 'nan', 'c': 'inf'})
+    """
+    nulls: dict[str, str] = {}
+
+    def walk(x, path):
+        if isinstance(x, dict):
+            return {k: walk(v, f"{path}.{k}" if path else str(k)) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [walk(v, f"{path}[{i}]") for i, v in enumerate(x)]
+        if hasattr(x, "tolist") and not isinstance(x, (bool, int, str)):  # numpy
+            return walk(x.tolist(), path)
+        if isinstance(x, float) and not math.isfinite(x):
+            nulls[path] = "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+            return None
+        return x
+
+    return walk(obj, where), nulls
+
+
+def dumps(obj, indent: int | None = 2) -> str:
+    """Strict JSON text of ``obj`` (no NaN or Infinity tokens, which strict parsers reject).
+
+    Non-finite floats become ``null``; if ``obj`` is a dict and any were replaced, its
+    ``"null_values"`` entry says which and what they were (``{"path": "nan"}``).
+
+    Example:
+        >>> print(dumps({"k_us": float("nan")}, indent=None))
+        {"k_us": null, "null_values": {"k_us": "nan"}}
+    """
+    clean, nulls = strict(obj)
+    if nulls and isinstance(clean, dict):
+        clean["null_values"] = {**clean.get("null_values", {}), **nulls}
+    return json.dumps(clean, indent=indent, allow_nan=False)
 
 
 def save_figure(fig, path: str | os.PathLike, *, dpi: int = 120) -> Path:

@@ -48,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 
 import jax
 import jax.numpy as jnp
@@ -128,8 +129,27 @@ class SteadyStateConfig:
                 "lateral-acceleration ramp: expected 0 < ay_start < ay_end, got "
                 f"{self.ay_start_mps2} .. {self.ay_end_mps2}"
             )
-        if not (self.speed_rate_mps2 > 0 and self.dt_s > 0 and self.record_every >= 1):
-            raise ValueError("speed_rate_mps2, dt_s and record_every must be positive")
+        if not math.isfinite(self.ay_end_mps2):
+            raise ValueError(f"ay_end_mps2 {self.ay_end_mps2}: expected a finite acceleration")
+        for name in ("speed_rate_mps2", "dt_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} {value}: expected a positive finite number")
+        if not (isinstance(self.record_every, numbers.Integral) and self.record_every >= 1):
+            raise ValueError(f"record_every {self.record_every}: expected a whole number >= 1")
+        if not (math.isfinite(self.settle_s) and self.settle_s >= 0):
+            raise ValueError(f"settle_s {self.settle_s}: expected a finite time >= 0 s")
+        if self.method not in integrate.METHODS:
+            raise ValueError(
+                f"method {self.method!r}: expected one of {', '.join(sorted(integrate.METHODS))}"
+            )
+        lo, hi = self.fit_range_mps2
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+            raise ValueError(f"fit_range_mps2 {self.fit_range_mps2}: expected 0 <= lo < hi")
+        for name in ("hold_tolerance_m", "fail_offset_m", "fail_slip_rad", "traction_slip"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} {value}: expected a positive finite number")
 
     @property
     def duration_s(self) -> float:
