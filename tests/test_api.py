@@ -32,8 +32,15 @@ def test_the_api_runs_a_short_lap():
         car, diffveh.make_driver(car), track, config=diffveh.SimConfig(t_max=2.0)
     )
     assert isinstance(res, diffveh.LapResult)
-    # 2 s from the start speed: some metres covered, no flag raised
-    assert 10.0 < float(res.summary.distance) < 200.0
+    # 2 s from the start speed, no flag raised: the distance along the (nearly straight)
+    # start is the integral of the forward speed over the 2 s, and the lap is not finished
+    act = np.asarray(res.history.active)
+    t, u = np.asarray(res.history.t)[act], np.asarray(res.history.speed)[act]
+    covered = float(np.sum(0.5 * (u[1:] + u[:-1]) * np.diff(t))) + float(u[-1]) * (2.0 - t[-1])
+    assert float(res.summary.distance) == pytest.approx(covered, rel=0.02)
+    assert 15.0 < float(u[0]) and float(res.summary.distance) > 2.0 * 0.9 * float(u[0])
+    assert not bool(res.summary.completed)
+    assert float(res.summary.lap_time) == pytest.approx(2.0)  # an unfinished lap: the budget
     assert not bool(res.summary.off_track) and not bool(res.summary.non_finite)
 
 

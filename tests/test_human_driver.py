@@ -101,7 +101,8 @@ def test_a_quarter_second_delay_worsens_tracking_on_the_thesis_course(car):
     res = lap(stacked)
     ok = np.asarray(res.completed) & ~np.asarray(res.off_track) & ~np.asarray(res.spun)
     rms, peak = np.asarray(res.rms_offset), np.asarray(res.max_abs_offset)
-    assert ok[0] and not ok[1]  # the machine's loop with a 0.25 s delay: spins
+    # the machine's loop with a 0.25 s delay: spins (the flag, not merely "some failure")
+    assert ok[0] and bool(np.asarray(res.spun)[1]) and not bool(np.asarray(res.completed)[1])
     assert ok[3] and rms[3] > 3.0 * rms[0] and peak[3] > 3.0 * peak[0]
     assert peak[3] > peak[2]  # same gains: the delay's worst moment is worse
 

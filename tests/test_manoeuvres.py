@@ -59,9 +59,14 @@ def test_step_steer_steady_gain_matches_linear_bicycle_model(car, step):
 def test_step_steer_transient_figures(step):
     assert 0.0 < step.yaw_rate_response_time_s < 1.0
     assert 0.0 < step.lateral_acceleration_response_time_s < 1.5
-    assert step.yaw_rate_overshoot_pct >= 0.0 and math.isfinite(step.yaw_rate_overshoot_pct)
-    if step.yaw_rate_overshoot_pct > 0:
-        assert step.yaw_rate_peak_time_s > step.yaw_rate_response_time_s
+    # the yaw mode of a road car at 20 m/s is underdamped: the yaw rate overshoots its steady
+    # value by a few per cent (a figure clipped at 0 would pass a ">= 0" test whatever the
+    # run did), and the figure is the history's peak over the steady level
+    h, r_ss = step.history, step.steady_yaw_rate_rad_s
+    peak = float(np.max(h.yaw_rate[h.t > 0.5]))
+    assert step.yaw_rate_overshoot_pct == pytest.approx((peak - r_ss) / r_ss * 100.0, rel=1e-9)
+    assert 1.0 < step.yaw_rate_overshoot_pct < 25.0
+    assert step.yaw_rate_peak_time_s > step.yaw_rate_response_time_s  # after the 90 % rise
     # the yaw rate does not move before the steer does
     before = step.history.t < 0.5
     assert np.max(np.abs(step.history.yaw_rate[before])) < 1e-6

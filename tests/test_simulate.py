@@ -112,13 +112,46 @@ def test_car_forced_off_track_is_flagged_and_finite(car):
 
 
 def test_car_driven_into_a_spin_is_flagged_and_finite(car):
-    ring = _ring(30.0, width=8.0)
-    crazy = sp.SpeedProfileParams(a_lat_max=25.0, v_max=40.0)  # far beyond the tyres
-    res = diffveh.simulate_lap(car, diffveh.make_driver(car), ring, crazy, FAST)
-    assert bool(res.spun) or bool(res.off_track)
-    assert not bool(res.completed) or bool(res.off_track)
-    for name in ("offset", "speed", "yaw_rate", "lateral_acceleration"):
+    """All the brake torque on the rear axle (brake bias 0) saturates the rear tyres in the
+    hard braking into the first corner: the car turns round (body sideslip beyond 90 deg,
+    moving backwards) while still on the track, which the heading-error test flags. The same
+    car and lap with its own bias (0.77) brakes straight and does not spin."""
+    from diffveh.model.vehicle import replace_fields
+    from diffveh.sim import metrics
+
+    wide = _stadium(width=10.0)  # wide enough that the car turns round before it leaves
+    limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0, a_brake_max=9.0)
+    corner = (300.0, 300.0 + math.pi * 60.0)  # the first half circle, s [m]
+    own = float(car.brakes.brake_bias_front)
+    laps = {}
+    for bias in (0.0, own):
+        c = replace_fields(car, brake_bias_front=jnp.asarray(bias, dtype=float))
+        laps[bias] = diffveh.simulate_lap(c, diffveh.make_driver(c), wide, limits, FAST)
+    res = laps[0.0]
+    assert bool(res.spun) and not bool(res.non_finite)
+    spin_s = float(res.spin_s)
+    # in the braking zone before the corner or the corner itself, within the lap
+    assert corner[0] - 100.0 < spin_s < corner[1] < float(wide.length)
+    act = np.asarray(res.active)
+    he = np.asarray(res.heading_error)[act]
+    over = np.abs(he) > metrics.SPIN_HEADING_RAD
+    assert over.any()
+    first = int(np.argmax(over))
+    # the flag's distance is where the recorded heading error first passes the threshold
+    # (records are 10 steps apart: < 0.6 m at 30 m/s)
+    assert float(np.asarray(res.s)[act][first]) == pytest.approx(spin_s, abs=1.0)
+    # a genuine spin, not a drift far off the line: on track when it happens ...
+    assert not bool(np.asarray(res.history.off_track)[act][first])
+    # ... and the car turned round: sideslip beyond 90 deg, the body moving backwards
+    u = np.asarray(res.speed)[act]
+    beta = np.arctan2(np.asarray(res.lateral_velocity)[act], u)
+    assert np.max(np.abs(beta)) > 0.5 * math.pi and np.min(u) < 0.0
+    for name in ("offset", "speed", "yaw_rate", "lateral_acceleration", "heading_error"):
         assert np.all(np.isfinite(np.asarray(getattr(res, name))))
+    # the control: the car's own brake bias brakes straight, no spin and no flag
+    ok = laps[own]
+    assert bool(ok.completed) and not bool(ok.spun) and np.isnan(float(ok.spin_s))
+    assert np.max(np.abs(np.asarray(ok.heading_error)[np.asarray(ok.active)])) < 0.2
 
 
 def test_second_call_with_other_parameters_does_not_recompile(car, stadium):
