@@ -52,7 +52,7 @@ def test_track_plot_writes_new_files_and_never_overwrites(capsys, tmp_path):
     [
         (["track-plot", "Nowhere", "--out", "x.png"], "not a shipped track"),
         (["track-plot", "missing.csv", "--out", "x.png"], "not found"),
-        (["track-plot", "Monza", "--out", "x.txt"], "expected a .png"),
+        (["track-plot", "Monza", "--out", "x.txt"], "ending in .png"),
         (["track-plot", "Monza", "--out", "x.png", "--a-lat-max", "-3"], "a_lat_max"),
     ],
 )

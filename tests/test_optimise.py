@@ -1,6 +1,7 @@
 """The optimiser: bounds, convergence, best result, results file round trip, resume, CLI input."""
 
 import argparse
+import itertools
 import json
 import re
 
@@ -346,7 +347,13 @@ def test_optimise_writes_results_and_improves(straight_run):
     assert data["format"] == rio.FORMAT and data["status"] == "max_steps"
     assert len(data["history"]) == 4 and data["state"]["step"] == 4
     assert data["initial"]["params"]["a_lat_max"] == pytest.approx(7.0)
-    assert data["best"]["cost"] <= data["initial"]["cost"]
+    # every Adam step (lr 0.1 in the unconstrained space) goes downhill on this smooth
+    # problem, so the best is a later step and clearly below the start (not merely <=,
+    # which the start itself satisfies)
+    costs = [h["cost"] for h in data["history"]]
+    assert all(b < a for a, b in itertools.pairwise(costs)), costs
+    assert data["best"]["step"] > 0 and data["best"]["cost"] == pytest.approx(min(costs))
+    assert data["best"]["cost"] < (1.0 - 1e-3) * data["initial"]["cost"]
     assert data["best"]["lap"]["completed"] and not data["best"]["lap"]["off_track"]
     assert data["best"]["lap_time_s"] < data["initial"]["lap_time_s"]  # a_lat_max goes up
     for key, name in (
@@ -474,12 +481,12 @@ def _parser():
         ),
         (
             ["sweep", "--track", "windsor_f463", "--param", "xi=0.5:1:3", "--driver-skill", "1,0"],
-            "--driver-skill: skill multiplier 0 is not a positive number",
+            "--driver-skill: skill multiplier 0 is outside [0.25, 4]",
         ),
         (["sweep", "--track", "windsor_f463"], "--param: give at least one"),
         (
             ["sweep", "--track", "windsor_f463", "--param", "xi=1", "--plot", "x.txt"],
-            "--plot x.txt: expected a .png",
+            "--plot x.txt: expected a file name ending in .png",
         ),
         (
             ["optimise", "--track", "windsor_f463", "--params", "xi,bogus", "--out", "X"],
@@ -488,7 +495,7 @@ def _parser():
         (["optimise", "--track", "windsor_f463", "--params", "xi,xi", "--out", "X"], "given twice"),
         (
             ["optimise", "--track", "windsor_f463", "--driver-skill", "-1", "--out", "X"],
-            "--driver-skill -1.0: expected a positive",
+            "--driver-skill: skill multiplier -1 is outside [0.25, 4]",
         ),
         (["optimise", "--track", "windsor_f463", "--lr", "0", "--out", "X"], "--lr 0.0"),
         (["optimise", "--out", "X"], "--track: required"),

@@ -1,5 +1,5 @@
 """The command line (``diffveh ...``): the top layer, built on everything below."""
 
-from diffveh.cli.app import main
+from diffveh.cli.app import console_main, main
 
-__all__ = ["main"]
+__all__ = ["console_main", "main"]

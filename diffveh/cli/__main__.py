@@ -1,6 +1,6 @@
 """``python -m diffveh.cli``: the same as the ``diffveh`` command."""
 
-from diffveh.cli.app import main
+from diffveh.cli.app import console_main
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    console_main()

@@ -25,7 +25,6 @@ commands' flags identical.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from diffveh.numerics import integrate
@@ -40,7 +39,9 @@ _LIMIT_FLAGS = (
 )
 
 
-def _add_limits(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+def add_limit_args(p: argparse.ArgumentParser, defaults: bool = True) -> None:
+    """``--a-lat-max``, ``--a-brake-max``, ``--a-drive-max``, ``--v-max`` (the fixed-limit
+    speed profile); without ``defaults`` they default to None (taken from elsewhere)."""
     from diffveh.driving.speed_profile import SpeedProfileParams
 
     d = SpeedProfileParams()
@@ -53,7 +54,8 @@ def _add_limits(p: argparse.ArgumentParser, defaults: bool = True) -> None:
         )
 
 
-def _limits(args):
+def limits_from_args(args):
+    """The validated speed-profile limits of :func:`add_limit_args`'s flags."""
     from diffveh.driving import speed_profile as sp
 
     d = sp.SpeedProfileParams()
@@ -136,6 +138,7 @@ def register(subparsers) -> None:
         >>> parser = argparse.ArgumentParser(prog="diffveh")
         >>> register(parser.add_subparsers(dest="command"))
     """
+    from diffveh.cli.progress import add_run_size_args
     from optimise.space import EXTRA_NAMES, NAMES
 
     p = subparsers.add_parser(
@@ -168,7 +171,8 @@ def register(subparsers) -> None:
     p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per lap")
     p.add_argument("--plot", metavar="FILE", help="lap time / peak offset figure (.png/.pdf/.svg)")
-    _add_limits(p)
+    add_run_size_args(p)
+    add_limit_args(p)
     p.set_defaults(func=run_sweep)
 
     p = subparsers.add_parser(
@@ -217,18 +221,22 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, help="new output folder (refused if it has results)")
     p.add_argument("--resume", metavar="DIR", help="continue the optimisation saved in DIR")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--force", action="store_true", help="run even if the estimate says over 15 min")
     p.add_argument("--json", action="store_true", help="print the final summary as JSON")
-    _add_limits(p, defaults=False)
+    add_limit_args(p, defaults=False)
     p.set_defaults(func=run_optimise)
 
 
 # ------------------------------------------------------------------------------ sweep
 def run_sweep(args) -> int:
-    from diffveh.io import driver_io, params_io, track_io
+    import math
+
+    from diffveh.cli.progress import check_budget
+    from diffveh.io import driver_io, output, params_io, track_io
     from diffveh.io.output import save_figure
     from diffveh.model.envelope import EnvelopeConfig
     from diffveh.plot import sweep as plot_sweep
-    from diffveh.sim import batch
+    from diffveh.sim import batch, chunked, simulate
     from diffveh.sim.simulate import SimConfig
 
     if not args.param and "," not in str(args.driver_skill or ""):
@@ -241,8 +249,8 @@ def run_sweep(args) -> int:
         if name in grid:
             raise ValueError(f"--param {name}: given twice")
         grid[name] = values
-    if args.plot and not args.plot.lower().endswith((".png", ".pdf", ".svg")):
-        raise ValueError(f"--plot {args.plot}: expected a .png, .pdf or .svg file name")
+    if args.plot:
+        output.check_output_file(args.plot, "--plot", output.FIGURE_SUFFIXES)
     car = params_io.get_vehicle(args.vehicle)
     base_driver = driver_io.get_driver(args.driver, car, law=args.law)
     base_driver, on_envelope = apply_driver_options(args, base_driver)
@@ -252,9 +260,21 @@ def run_sweep(args) -> int:
         else [float(base_driver.multipliers.mass)]
     )
     grid = batch.check_grid(grid, car)
-    limits = _limits(args)
+    limits = limits_from_args(args)
+    if not (args.dt > 0 and args.dt <= 0.01):
+        raise ValueError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
     config = SimConfig(dt=args.dt, method=args.method, record_every=50)
     track, raw = track_io.load_track(args.track)
+    n_laps = len(skills) * math.prod(len(v) for v in grid.values())
+    # the size at the step budget of the fixed limits (upper bound: slowest grid point)
+    slowest = None if on_envelope else batch.slowest_limits(limits, *_grid_arrays(grid, skills))
+    est = chunked.estimate(config, simulate.n_steps_for(track, config, slowest), n_laps)
+    est = {**est, "laps": n_laps, "size": f"{n_laps} laps of up to {est['steps']} steps each"}
+    check_budget("sweep", est, args.force, "use fewer grid points or a larger --dt")
+    if args.dry_run:
+        from diffveh.cli.progress import print_plan
+
+        return print_plan(args, raw, track, est)
     rows = batch.sweep(
         track,
         car,
@@ -270,11 +290,12 @@ def run_sweep(args) -> int:
     )
     names = list(grid)
     plot_file = None
-    if args.plot:
+    if args.plot and rows[0]["status"] != "interrupted":
         title = f"{raw.name}, {args.vehicle}: sweep of {', '.join(names) or 'driver skill'}"
         plot_file = save_figure(plot_sweep.sweep_figure(rows, names, title), args.plot)
+    interrupted = bool(rows) and rows[0]["status"] == "interrupted"
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(output.dumps(rows))
     else:
         cols = [*names, "driver_skill"]
         head = " ".join(f"{c:>16}" for c in cols)
@@ -287,16 +308,26 @@ def run_sweep(args) -> int:
                 f"{r['rms_offset_m'] or float('nan'):>11.4f} "
                 f"{r['max_abs_offset_m'] or float('nan'):>9.4f}"
             )
-        valid = [r for r in rows if r["completed"] and not r["off_track"] and not r["spun"]]
+        valid = [r for r in rows if r["valid"]]
         if valid:
             b = min(valid, key=lambda r: r["lap_time_s"])
             where = ", ".join(f"{c} = {b[c]:g}" for c in cols)
             print(f"fastest on-track lap: {b['lap_time_s']:.3f} s at {where}")
         else:
-            print("no lap of the grid completed on track")
+            print("no valid lap in the grid (all off track, spun or not finished)")
+        if interrupted:
+            print("INTERRUPTED: the laps above are partial (status 'interrupted')")
     if plot_file:
         print(f"wrote {plot_file}", file=sys.stderr if args.json else sys.stdout)
-    return 0
+    return 130 if interrupted else 0
+
+
+def _grid_arrays(grid, skills):
+    """The (names, values) of a checked grid, as :func:`diffveh.sim.batch.grid_points`."""
+    from diffveh.sim import batch
+
+    names, values, _ = batch.grid_points(grid, skills)
+    return names, values
 
 
 # ------------------------------------------------------------------------------ optimise
@@ -317,6 +348,10 @@ def _envelope_gains(args) -> dict:
     return gains
 
 
+#: Most Adam steps ``optimise`` takes (each is a lap and its gradient: about 6 to 20 laps).
+MAX_OPT_STEPS = 10_000
+
+
 def _resolve_optimise_args(args):
     """(track, vehicle, names, skill, lr, grad_mode, limits, gains, resume data, path)."""
     from diffveh.driving import speed_profile as sp
@@ -329,18 +364,23 @@ def _resolve_optimise_args(args):
         names = check_names(
             [n for n in args.params.split(",") if n.strip()], allow_extra=True, flag="--params"
         )
-    if args.steps < 0:
-        raise ValueError(f"--steps {args.steps}: expected a non-negative number of steps")
-    if args.lr is not None and not args.lr > 0:
-        raise ValueError(f"--lr {args.lr}: expected a positive learning rate")
-    if args.driver_skill is not None and not args.driver_skill > 0:
-        raise ValueError(f"--driver-skill {args.driver_skill}: expected a positive multiplier")
-    if args.lr_final is not None and not args.lr_final > 0:
-        raise ValueError(f"--lr-final {args.lr_final}: expected a positive learning rate")
-    if not args.tol >= 0:
-        raise ValueError(f"--tol {args.tol}: expected a non-negative number")
-    if args.patience < 1:
-        raise ValueError(f"--patience {args.patience}: expected a positive integer")
+    import math
+
+    if not 1 <= args.steps <= MAX_OPT_STEPS:
+        raise ValueError(
+            f"--steps {args.steps}: expected a number of Adam steps in 1..{MAX_OPT_STEPS}"
+        )
+    for flag, value in (("--lr", args.lr), ("--lr-final", args.lr_final)):
+        if value is not None and not (0 < value <= 10 and math.isfinite(value)):
+            raise ValueError(f"{flag} {value}: expected a learning rate in (0, 10] (logit units)")
+    if args.driver_skill is not None:
+        from diffveh.sim.batch import parse_skills
+
+        parse_skills([args.driver_skill])
+    if not (0 <= args.tol < 1):
+        raise ValueError(f"--tol {args.tol}: expected a relative cost change in [0, 1)")
+    if not 1 <= args.patience <= MAX_OPT_STEPS:
+        raise ValueError(f"--patience {args.patience}: expected a number of steps in 1..10000")
     from diffveh.driving import driver as drv
 
     if args.driver is not None and args.driver not in drv.PROFILES:
@@ -408,12 +448,31 @@ def _resolve_optimise_args(args):
     }
 
 
+def _check_optimise_size(args, r, track) -> None:
+    """Refuse an optimisation estimated too long (``--force`` overrides): each Adam step is
+    a lap with a tangent per parameter (forward mode) or a reverse pass (about 20 laps)."""
+    from diffveh.cli.progress import check_budget
+    from diffveh.sim import chunked, simulate
+
+    cfg = simulate.SimConfig()
+    est = chunked.estimate(cfg, simulate.n_steps_for(track, cfg, r["limits"]))
+    per_step = (1 + len(r["names"])) if r["grad_mode"] == "forward" else 20
+    est = {
+        **est,
+        "seconds": est["seconds"] * per_step * args.steps,
+        "bytes": 0,
+        "size": f"{args.steps} gradient steps, each on a lap of up to {est['steps']} steps,",
+    }
+    check_budget("optimise", est, args.force, "use fewer --steps")
+
+
 def run_optimise(args) -> int:
     from diffveh.io import track_io
     from optimise.run import SetupOptimiser
 
     r = _resolve_optimise_args(args)
     track, _ = track_io.load_track(r["track"])
+    _check_optimise_size(args, r, track)
     opt = SetupOptimiser.create(
         r["track"],
         vehicle=r["vehicle"],
@@ -441,7 +500,9 @@ def run_optimise(args) -> int:
     )
     summary = optimise_summary(res)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        from diffveh.io.output import dumps
+
+        print(dumps(summary))
     else:
         print(format_summary(summary))
     return 0

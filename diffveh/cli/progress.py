@@ -3,8 +3,9 @@ write), with the elapsed time and what is running now.
 
 On a terminal the bar redraws in place; when stderr is not a terminal (a log file, CI, a
 test's captured output) tqdm is off and each phase is one plain line instead, so logs stay
-readable. A lap is one fused XLA program, so its phases, not its time steps, are what a
-progress display can honestly show without a host callback inside the loop.
+readable. A lap runs in chunks (:mod:`diffveh.sim.chunked`), so its integrator steps get a
+bar of their own with the rate and the time left (:func:`steps_bar`). Before a run starts,
+:func:`check_budget` refuses one estimated to take too long or too much memory.
 
 Example:
     >>> import io
@@ -72,3 +73,110 @@ class Phases:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def steps_bar(desc: str, total: int, stream=None):
+    """A tqdm bar of ``total`` integrator steps (rate, time left) on a terminal; a disabled
+    one otherwise (the phase lines say enough in a log)."""
+    stream = sys.stderr if stream is None else stream
+    tty = bool(getattr(stream, "isatty", lambda: False)())
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="step",
+        unit_scale=True,
+        file=stream,
+        disable=not tty,
+        dynamic_ncols=True,
+        leave=False,
+    )
+
+
+#: [s] A run estimated longer than this needs ``--force``.
+MAX_SECONDS = 15 * 60
+#: Fraction of this machine's physical memory a run may be estimated to need without
+#: ``--force``.
+MAX_MEMORY_FRACTION = 0.5
+
+
+def physical_memory_bytes() -> int:
+    """This machine's physical memory (0 where the system does not say)."""
+    import os
+
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def check_budget(what: str, est: dict, force: bool, hint: str) -> None:
+    """Refuse (``ValueError``) a run whose estimate (:func:`diffveh.sim.chunked.estimate`;
+    an optional ``size`` entry describes it, default its ``steps``) exceeds
+    :data:`MAX_SECONDS` or :data:`MAX_MEMORY_FRACTION` of the memory, unless ``force``;
+    ``hint`` says how to make it smaller.
+
+    Example:
+        >>> check_budget("lap", {"steps": 10, "seconds": 1.0, "bytes": 1e3}, False, "")
+        >>> try:
+        ...     check_budget("lap", {"steps": 1e9, "seconds": 9e3, "bytes": 1e3}, False, "a")
+        ... except ValueError as err:
+        ...     print(str(err)[:46])
+        lap: 1000000000 steps would take about 150 min
+    """
+    problems = []
+    if est["seconds"] > MAX_SECONDS:
+        problems.append(f"would take about {est['seconds'] / 60:.0f} min")
+    mem = physical_memory_bytes()
+    if mem and est["bytes"] > MAX_MEMORY_FRACTION * mem:
+        problems.append(
+            f"would need about {est['bytes'] / 1e9:.1f} GB of memory (this machine has "
+            f"{mem / 1e9:.0f} GB)"
+        )
+    if problems and not force:
+        size = est.get("size", f"{est['steps']:.0f} steps")
+        raise ValueError(
+            f"{what}: {size} {' and '.join(problems)} (estimated); {hint}, "
+            "or pass --force to run it anyway"
+        )
+
+
+def add_run_size_args(p) -> None:
+    """``--dry-run`` and ``--force`` (lap, sweep)."""
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="check every input and print the run's size (steps, time, memory); simulate nothing",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="run even if the estimate says it would take over 15 min or half the memory",
+    )
+
+
+def print_plan(args, raw, track, est) -> int:
+    """``--dry-run``: what would run, and its estimated size."""
+    from diffveh.io import output
+
+    plan = {
+        "status": "dry run",
+        "command": args.command,
+        "track": raw.name,
+        "length_m": round(float(track.length), 2),
+        "steps": est["steps"],
+        "records": est["records"],
+        "estimated_max_s": round(est["seconds"], 1),
+        "estimated_memory_bytes": int(est["bytes"]),
+        **{k: getattr(args, k) for k in ("plot", "out") if getattr(args, k, None)},
+        **({"laps": est["laps"]} if "laps" in est else {}),
+    }
+    if args.json:
+        print(output.dumps(plan))
+    else:
+        print(
+            f"{raw.name}: {plan['length_m']:.0f} m; up to {plan['steps']} steps per lap "
+            + (f"x {est['laps']} laps " if "laps" in est else "")
+            + f"(about {est['seconds']:.0f} s at most, {est['bytes'] / 1e6:.0f} MB); "
+            "inputs are valid (dry run: nothing simulated)"
+        )
+    return 0

@@ -6,6 +6,7 @@ import numpy as np
 
 from diffveh.driving.track import Track
 from diffveh.plot import figure, subplots
+from diffveh.sim import metrics
 from diffveh.sim.simulate import LapResult
 
 #: (attribute, label, scale) of the signals the thesis compares (its figures 5.1-5.22).
@@ -53,8 +54,9 @@ def lap_figure(res: LapResult, track: Track, title: str):
     ax_map.set_aspect("equal")
     ax_map.set_xlabel("x [m]")
     ax_map.set_ylabel("y [m]")
-    status = "completed" if bool(res.completed) else "NOT completed"
-    ax_map.set_title(f"{title}\nlap {float(res.lap_time):.2f} s, {status}", fontsize=10)
+    d = metrics.lap_summary(res)
+    lap = "no lap time" if d["lap_time_s"] is None else f"lap {d['lap_time_s']:.2f} s"
+    ax_map.set_title(f"{title}\n{lap}, {d['verdict']}", fontsize=10)
     first = None
     for i, (name, label, scale) in enumerate(SIGNALS):
         ax = fig.add_subplot(grid[i, 1], sharex=first)

@@ -36,7 +36,7 @@ def sweep_figure(rows: list[dict], names: Sequence[str], title: str = ""):
                         continue
                     ix, iy = xs.index(r[names[0]]), ys.index(r[names[1]])
                     z[iy, ix] = val(r, key)
-                    bad[iy, ix] = (not r["completed"]) or r["off_track"]
+                    bad[iy, ix] = not r.get("valid", r["completed"] and not r["off_track"])
                 ax = axes[si, mi]
                 im = ax.imshow(
                     z,
@@ -48,7 +48,12 @@ def sweep_figure(rows: list[dict], names: Sequence[str], title: str = ""):
                 fig.colorbar(im, ax=ax, label=label)
                 if len(xs) > 1 and len(ys) > 1:
                     yy, xx = np.nonzero(bad)
-                    ax.plot(np.asarray(xs)[xx], np.asarray(ys)[yy], "rx", label="off track / DNF")
+                    ax.plot(
+                        np.asarray(xs)[xx],
+                        np.asarray(ys)[yy],
+                        "rx",
+                        label="invalid (off track, spun, DNF)",
+                    )
                 ax.set_xlabel(names[0])
                 ax.set_ylabel(names[1])
                 ax.set_title(f"skill {s:g}: {label}")
@@ -61,7 +66,9 @@ def sweep_figure(rows: list[dict], names: Sequence[str], title: str = ""):
             for ax, (key, label) in zip(axes, metrics, strict=True):
                 y = np.array([val(r, key) for r in sel])
                 ax.plot(x, y, "-o", ms=4, label=f"skill {s:g}" if xkey != "driver_skill" else None)
-                bad = np.array([(not r["completed"]) or r["off_track"] for r in sel])
+                bad = np.array(
+                    [not r.get("valid", r["completed"] and not r["off_track"]) for r in sel]
+                )
                 if bad.any():
                     ax.plot(x[bad], y[bad], "rx", ms=9)
                 ax.set_ylabel(label)

@@ -9,7 +9,13 @@ number of steps is fixed at the slowest speed-profile limits of the grid.
 
 :func:`batched_lap_function` is the batch-axis function on its own (arrays with a leading
 batch axis in, a batched :class:`~diffveh.sim.simulate.LapResult` out), kept separate from the
-grid bookkeeping so that it can be sharded over devices.
+grid bookkeeping so that it can be sharded over devices. :func:`batched_laps` runs the same
+laps in chunks (:func:`batched_stages`, :mod:`diffveh.sim.chunked`): a progress bar over the
+steps, the batch ends with its slowest lap, and Ctrl-C keeps the laps so far.
+
+Why this module is longer than 400 lines: the grid's parsing and validation, the batch
+function (whole and in chunks) and the rows it returns are one unit that a sweep walks
+through top to bottom; the chunk loop itself is :mod:`diffveh.sim.chunked`.
 
 Grid names are the optimisable parameters of :mod:`diffveh.sim.parameters` (``roll_front_share``,
 ``xi``, ``omega``, ``kp``, ``a_lat_max``, ``a_brake_max``, ``a_drive_max``) or any other
@@ -49,11 +55,13 @@ from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track
 from diffveh.model import balance, envelope, vehicle
-from diffveh.sim import devices, metrics, parameters, simulate
+from diffveh.sim import chunked, devices, metrics, parameters, simulate
+from diffveh.sim.lap_result import LapResult
 
-#: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records.
-#: The batch's lap settings: Euler at 2 ms, coarse records, and the early exit (the batch ends
-#: with its slowest lap, not at the step budget; sweeps are not reverse-differentiated).
+#: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records,
+#: and the early exit for :func:`batched_lap_function` (the batch ends with its slowest lap,
+#: not at the step budget; sweeps are not reverse-differentiated; :func:`batched_laps` runs
+#: in chunks and stops there anyway).
 SWEEP_CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, early_exit=True)
 _DEFAULT_LIMITS = sp.SpeedProfileParams()
 
@@ -94,7 +102,8 @@ def parse_param_spec(text: str, flag: str = "--param") -> tuple[str, np.ndarray]
 
 
 def parse_skills(text: str | Sequence[float], flag: str = "--driver-skill") -> np.ndarray:
-    """Comma-separated positive skill multipliers -> array (``ValueError`` naming ``flag``)."""
+    """Comma-separated skill multipliers within :data:`~diffveh.driving.driver.MULTIPLIER_BOUNDS`
+    -> array (``ValueError`` naming ``flag``)."""
     if isinstance(text, str):
         try:
             vals = [float(v) for v in text.split(",") if v.strip()]
@@ -106,10 +115,12 @@ def parse_skills(text: str | Sequence[float], flag: str = "--driver-skill") -> n
         vals = [float(v) for v in text]
     if not vals:
         raise ValueError(f"{flag}: no driver skill given")
+    lo, hi = drv.MULTIPLIER_BOUNDS
     for v in vals:
-        if not (v > 0 and math.isfinite(v)):
+        if not lo <= v <= hi:  # also rejects nan
             raise ValueError(
-                f"{flag}: skill multiplier {v:g} is not a positive number (1.0 = perfect model)"
+                f"{flag}: skill multiplier {v:g} is outside [{lo:g}, {hi:g}] (the internal "
+                "model's mass multiplier; 1.0 = perfect model)"
             )
     return np.array(vals, dtype=float)
 
@@ -207,6 +218,48 @@ def batched_lap_function(
     return f
 
 
+def batched_stages(track, config, n_steps: int, names, envelope_config, records_per_chunk: int):
+    """The batch's lap in three pieces, each over the batch axis (:mod:`diffveh.sim.chunked`):
+
+    * ``start(car, driver, limits, values, skills) -> (ctx, carry, extra)``: each point's
+      parameters, speed profile (its own car's envelope with ``envelope_config``) and
+      initial carry; ``extra`` as in :func:`batched_lap_function`;
+    * ``advance(car, driver, limits, values, skills, ctx, carry) -> (carry, history)``:
+      ``records_per_chunk`` recording intervals of every lap;
+    * ``finish(carry) -> (summary, frozen record)``.
+    """
+    names = tuple(names)
+
+    def start_one(v, skill, car, driver, limits):
+        c, d, lim = point_params(names, v, skill, car, driver, limits)
+        if envelope_config is not None:
+            lim = envelope.envelope(c, envelope_config)
+        ctx, carry = simulate.start_lap(c, d, track, lim, config, n_steps)
+        extra = {
+            "roll_front_share": balance.roll_front_share(c),
+            "profile_lap_time": sp.profile_lap_time(track, ctx.v_ref),
+        }
+        return ctx, carry, extra
+
+    def advance_one(v, skill, car, driver, limits, ctx, carry):
+        c, d, _ = point_params(names, v, skill, car, driver, limits)
+        return simulate.advance_lap(c, d, track, ctx, carry, config, n_steps, records_per_chunk)
+
+    def finish_one(carry):
+        return simulate.finish_lap(carry, config, n_steps)
+
+    start = jax.vmap(start_one, in_axes=(0, 0, None, None, None))
+    advance = jax.vmap(advance_one, in_axes=(0, 0, None, None, None, 0, 0))
+
+    def start_b(car, driver, limits, values, skills):
+        return start(jnp.asarray(values), jnp.asarray(skills), car, driver, limits)
+
+    def advance_b(car, driver, limits, values, skills, ctx, carry):
+        return advance(jnp.asarray(values), jnp.asarray(skills), car, driver, limits, ctx, carry)
+
+    return start_b, advance_b, jax.vmap(finish_one)
+
+
 def batched_laps(
     track: Track,
     car: vehicle.VehicleParams,
@@ -250,42 +303,79 @@ def batched_laps(
     values, skills = devices.put_batched(mesh, values, skills)  # global arrays if multi-process
     replicated = NamedSharding(mesh, PartitionSpec())
     split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
-    f = jax.jit(
-        batched_lap_function(track, config, n_steps, names, envelope_config),
-        in_shardings=(replicated, replicated, replicated, split, split),
-        out_shardings=split,
-    )
-    # progress: two stages (compile, run) of one batch on a tqdm bar on stderr
+    k = chunked.chunk_records(config, n_steps, len(skills))
+    start, advance, finish = batched_stages(track, config, n_steps, names, envelope_config, k)
+    rep3, sp2 = (replicated,) * 3, (split,) * 2
+    start = jax.jit(start, in_shardings=(*rep3, *sp2), out_shardings=split)
+    advance = jax.jit(advance, in_shardings=(*rep3, *sp2, split, split), out_shardings=split)
+    finish = jax.jit(finish, in_shardings=(split,), out_shardings=split)
+    n_records = n_steps // config.record_every
+    n_chunks = math.ceil(n_records / k)
+    # progress: compile, then the integrator steps (chunks of k records) on a tqdm bar on a
+    # terminal; in a log (stderr not a terminal) one line per stage instead
+    tty = progress and sys.stderr.isatty()
     with tqdm(
-        total=2,
-        desc=f"sweep: {b} laps in one batch",
-        unit="stage",
+        total=n_steps,
+        desc=f"sweep: {b} laps",
+        unit="step",
+        unit_scale=True,
         file=sys.stderr,
-        disable=not progress,
+        disable=not tty,
         dynamic_ncols=True,
     ) as bar:
-        bar.set_postfix_str(
+
+        def note(text):
+            if tty:
+                bar.set_postfix_str(text)
+            elif progress:
+                print(f"sweep: {b} laps: {text}", file=sys.stderr, flush=True)
+
+        note(
             f"compiling ({float(track.length):.0f} m, up to {n_steps} steps of "
             f"{config.dt * 1e3:g} ms, {config.method})"
         )
         t0 = time.perf_counter()
-        compiled = f.lower(car, driver, limits, values, skills).compile()
+        args = (car, driver, limits, values, skills)
+        ctx, carry0, _ = jax.eval_shape(start, *args)
+        start = start.lower(*args).compile()
+        advance = advance.lower(*args, ctx, carry0).compile()
+        finish = finish.lower(carry0).compile()
         t_compile = time.perf_counter() - t0
-        bar.set_postfix_str(f"compiled in {t_compile:.1f} s; running {b} laps", refresh=False)
-        bar.update(1)
+        note(f"compiled in {t_compile:.1f} s; running {b} laps")
         t0 = time.perf_counter()
-        res, extra = devices.gather(
-            jax.block_until_ready(compiled(car, driver, limits, values, skills))
+        ctx, carry, extra = start(*args)
+        steps_per_chunk = k * config.record_every
+
+        def on_chunk(i, c):
+            bar.update(min(steps_per_chunk, n_steps - bar.n))
+
+        carry, recs, interrupted = chunked.run_chunks(
+            lambda c: advance(*args, ctx, c),
+            carry,
+            n_chunks,
+            done=lambda c: bool(np.all(devices.gather(c.done))),
+            on_chunk=on_chunk,
+            fetch=lambda r: jax.device_get(devices.gather(r)),
         )
+        summary, frozen = jax.device_get(devices.gather(finish(carry)))
+        hist = chunked.assemble(recs, frozen, n_records, axis=1)
+        res = LapResult(history=hist, summary=summary)
+        extra = jax.device_get(devices.gather(extra))
         t_run = time.perf_counter() - t0
         res, extra = jax.tree_util.tree_map(lambda y: y[:b], (res, extra))
-        bar.set_postfix_str(
+        note(
             f"compiled in {t_compile:.1f} s, ran {b} laps in {t_run:.1f} s "
-            f"({t_run / b:.2f} s per lap) on {n_dev} device(s)",
-            refresh=False,
+            f"({t_run / b:.2f} s per lap) on {n_dev} device(s)"
+            + (", interrupted" if interrupted else "")
         )
-        bar.update(1)
-    timing = {"compile_s": t_compile, "run_s": t_run, "n_steps": n_steps, "devices": n_dev}
+    timing = {
+        "compile_s": t_compile,
+        "run_s": t_run,
+        "n_steps": n_steps,
+        "devices": n_dev,
+        "chunks": len(recs),
+        "interrupted": interrupted,
+    }
     return res, extra, timing
 
 
@@ -393,7 +483,11 @@ def sweep(
                 "method": config.method,
                 "compile_s": round(timing["compile_s"], 3),
                 "run_s": round(timing["run_s"], 4),
+                # Ctrl-C stopped the batch: this lap is partial
+                "status": "interrupted" if timing["interrupted"] else "finished",
             }
         )
+        if timing["interrupted"] and not row["completed"]:
+            row["verdict"] = f"invalid: interrupted at s = {row['distance_m']} m"
         rows.append(row)
     return (rows, res) if return_result else rows

@@ -26,10 +26,30 @@ import numpy as np
 
 from diffveh.sim import costs
 
-__all__ = ["SPIN_HEADING_RAD", "LapMetrics", "Summary", "finalise", "init", "update"]
+__all__ = [
+    "RETIRE_EXCESS_M",
+    "SPIN_BACKWARD_MPS",
+    "SPIN_HEADING_RAD",
+    "LapMetrics",
+    "Summary",
+    "finalise",
+    "finite_or_none",
+    "init",
+    "lap_summary",
+    "update",
+    "verdict",
+]
 
 #: Heading error beyond which the car counts as spun [rad].
 SPIN_HEADING_RAD = 0.5 * math.pi
+
+#: [m/s] Backward speed along the car's own axis beyond which the car counts as spun.
+SPIN_BACKWARD_MPS = 1.0
+
+#: [m] A lap this far beyond a track edge is over (retired: frozen there, not completed):
+#: the car is in the run-off or the wall, and a model that drives on (a spinning or rolling
+#: car) diverges to states that mean nothing (docs/physics.md section 9).
+RETIRE_EXCESS_M = 50.0
 
 
 @jax.tree_util.register_dataclass
@@ -76,9 +96,12 @@ class Summary:
     Attributes:
         lap_time: [s] interpolated finish-line crossing; the time budget if not finished.
         completed: [bool] crossed the finish line with a finite state.
+        valid: [bool] completed, never off track, never spun, finite throughout: a lap whose
+            time counts (docs/physics.md section 9).
         off_track: [bool] the mass centre left the track at some point.
         off_track_s: [m] first distance off track (nan if never).
-        spun: [bool] the heading error exceeded :data:`SPIN_HEADING_RAD` at some point.
+        spun: [bool] the heading error exceeded :data:`SPIN_HEADING_RAD`, or the car moved
+            backwards faster than :data:`SPIN_BACKWARD_MPS`, at some point.
         spin_s: [m] first distance spun (nan if never).
         non_finite: [bool] a step gave a non-finite state (the run froze at the last finite
             one).
@@ -97,6 +120,7 @@ class Summary:
 
     lap_time: jax.Array
     completed: jax.Array
+    valid: jax.Array
     off_track: jax.Array
     off_track_s: jax.Array
     spun: jax.Array
@@ -134,7 +158,7 @@ def init(t_budget) -> LapMetrics:
 
 
 def update(
-    m: LapMetrics, *, t, dt, s, n, dpsi, excess, ay, utilisation, crossed, frac, finite
+    m: LapMetrics, *, t, dt, s, n, dpsi, excess, ay, utilisation, crossed, frac, finite, u=1.0
 ) -> LapMetrics:
     """The metrics after one step taken from the state at (``t``, ``s``, ``n``, ``dpsi``).
 
@@ -147,9 +171,14 @@ def update(
         crossed: () [bool] the step crossed the finish line; frac: () [-] the fraction of
             the step before the line (1 if not crossed).
         finite: () [bool] the step's result is finite.
+        u: () [m/s] forward speed along the car's own axis (a car moving backwards has
+            turned round: spun).
     """
     off_now = excess > 0
-    spin_now = jnp.abs(dpsi) > SPIN_HEADING_RAD
+    # spun: the heading is more than 90 deg off the track's, or the car moves backwards
+    # (sideslip beyond 90 deg), which a car that turns round while sliding along the track
+    # can do with a small heading error
+    spin_now = (jnp.abs(dpsi) > SPIN_HEADING_RAD) | (u < -SPIN_BACKWARD_MPS)
     weight = jnp.where(crossed, frac, 1.0)
     return LapMetrics(
         lap_time=jnp.where(crossed, t + frac * dt, m.lap_time),
@@ -170,12 +199,15 @@ def update(
 def finalise(m: LapMetrics, distance, t_budget) -> Summary:
     """The lap's :class:`Summary` from the final metrics and distance [m]."""
     count = jnp.maximum(m.count, 1.0)
+    completed = (m.lap_time < t_budget) & ~m.non_finite
+    off_track, spun = ~jnp.isnan(m.off_s), ~jnp.isnan(m.spin_s)
     return Summary(
         lap_time=m.lap_time,
-        completed=(m.lap_time < t_budget) & ~m.non_finite,
-        off_track=~jnp.isnan(m.off_s),
+        completed=completed,
+        valid=completed & ~off_track & ~spun & ~m.non_finite,
+        off_track=off_track,
         off_track_s=m.off_s,
-        spun=~jnp.isnan(m.spin_s),
+        spun=spun,
         spin_s=m.spin_s,
         non_finite=m.non_finite,
         rms_offset=jnp.sqrt(m.sum_n2 / count),
@@ -210,12 +242,16 @@ def lap_summary(res, index=None) -> dict:
         v = np.asarray(getattr(res.summary, name))
         return v if index is None else v[index]
 
-    return {
-        "lap_time_s": finite_or_none(get("lap_time"), 4),
-        "completed": bool(get("completed")),
+    completed = bool(get("completed"))
+    d = {
+        # an unfinished lap has no lap time (the time budget is not one)
+        "lap_time_s": finite_or_none(get("lap_time"), 4) if completed else None,
+        "completed": completed,
+        "valid": bool(get("valid")),
         "off_track": bool(get("off_track")),
         "off_track_at_m": finite_or_none(get("off_track_s"), 2),
         "spun": bool(get("spun")),
+        "spun_at_m": finite_or_none(get("spin_s"), 2),
         "non_finite": bool(get("non_finite")),
         "rms_offset_m": finite_or_none(get("rms_offset"), 5),
         "max_abs_offset_m": finite_or_none(get("max_abs_offset"), 5),
@@ -224,3 +260,33 @@ def lap_summary(res, index=None) -> dict:
         "max_excess_offset_m": finite_or_none(get("max_excess_offset"), 4),
         "distance_m": finite_or_none(get("distance"), 2),
     }
+    d["verdict"] = verdict(d)
+    return d
+
+
+def verdict(d: dict) -> str:
+    """One line on a lap's flags (a :func:`lap_summary` dict): ``"valid"`` or why not.
+
+    Example:
+        >>> verdict({"valid": False, "completed": True, "off_track": True,
+        ...          "off_track_at_m": 812.5, "spun": False, "non_finite": False})
+        'invalid: off track at s = 812.5 m'
+        >>> verdict({"valid": False, "completed": False, "off_track": False, "spun": True,
+        ...          "spun_at_m": 90.0, "non_finite": True, "distance_m": 95.0})
+        'invalid: not finished (spun at s = 90.0 m; non-finite state after s = 95.0 m)'
+    """
+    if d.get("valid"):
+        return "valid"
+    why = []
+    if d.get("off_track"):
+        why.append(f"off track at s = {d.get('off_track_at_m')} m")
+        excess = d.get("max_excess_offset_m")
+        if excess is not None and excess >= RETIRE_EXCESS_M:
+            why.append(f"retired {RETIRE_EXCESS_M:g} m beyond the track edge")
+    if d.get("spun"):
+        why.append(f"spun at s = {d.get('spun_at_m')} m")
+    if d.get("non_finite"):
+        why.append(f"non-finite state after s = {d.get('distance_m')} m")
+    if not d.get("completed"):
+        return "invalid: not finished" + (f" ({'; '.join(why)})" if why else " (time budget)")
+    return "invalid: " + "; ".join(why)

@@ -18,7 +18,8 @@ crossing interpolated within its step, which is a differentiable function of the
 Failures are data (docs/physics.md section 9): leaving the track (|offset| beyond the half
 width), spinning (|heading error| > 90 deg), and a non-finite state are flagged with the time
 and distance they first happened; a non-finite state freezes the run at its last finite state
-so a batch goes on. What a lap returns is a :class:`~diffveh.sim.lap_result.LapResult`.
+so a batch goes on, and so does a car :data:`RETIRE_EXCESS_M` beyond a track edge. What a
+lap returns is a :class:`~diffveh.sim.lap_result.LapResult`.
 
 Why this module is longer than 400 lines: the lap's static settings (:class:`SimConfig`), its
 step budget and the time loop that uses them are one unit; the pose, the driver's commands
@@ -50,16 +51,20 @@ __all__ = [
     "SPIN_HEADING_RAD",
     "History",
     "LapCarry",
+    "LapContext",
     "LapResult",
     "LapState",
     "SimConfig",
     "Summary",
+    "advance_lap",
     "controls",
+    "finish_lap",
     "initial_state",
     "lap_function",
     "n_steps_for",
     "reference_speed",
     "simulate_lap",
+    "start_lap",
     "step",
 ]
 
@@ -67,6 +72,9 @@ __all__ = [
 #: defaults): the exit test and, under ``vmap``, the select over the history buffers are
 #: paid once per block; a lap runs at most one block past its finish.
 BLOCK_RECORDS = 50
+
+#: [m] How far beyond a track edge a lap is retired (:data:`diffveh.sim.metrics.RETIRE_EXCESS_M`).
+RETIRE_EXCESS_M = metrics.RETIRE_EXCESS_M
 
 
 @dataclasses.dataclass(frozen=True)
@@ -334,13 +342,14 @@ def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c
         crossed=crossed,
         frac=frac,
         finite=finite,
+        u=st.car.u,
     )
     c2 = LapCarry(
         state=nxt,
         memory=memory,
         guess=guess,
         i=c.i + 1,
-        done=c.done | crossed | ~finite,
+        done=c.done | crossed | ~finite | (excess > RETIRE_EXCESS_M),
         metrics=m,
         last=rec,
     )
@@ -352,15 +361,34 @@ def _frozen(c: LapCarry):
     return c, dataclasses.replace(c.last, active=jnp.zeros((), bool))
 
 
-def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class LapContext:
+    """What a lap computes once, at its start, and every step reads.
+
+    Attributes:
+        v_ref: (N,) [m/s] the reference speed profile at the track's samples.
+        model: the driver's internal model of the car (fixed over the lap).
+    """
+
+    v_ref: jax.Array
+    model: drv.InternalModel
+
+
+def start_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
+    """The lap's :class:`LapContext` and its carry at s = 0 (traceable; ``n_steps`` static)."""
     v_ref = reference_speed(track, limits, driver.aggression)
-    # the driver's internal model of this car (fixed over the lap)
     model = drv.internal_model(vehicle_params, driver.multipliers)
     t_budget = n_steps * config.dt
     carry0 = _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget)
+    return LapContext(v_ref=v_ref, model=model), carry0
+
+
+def _interval(vehicle_params, driver, track, ctx: LapContext, config: SimConfig, n_steps: int):
+    """One recording interval, ``(carry, k) -> (carry, record of its first step)``."""
 
     def live(c):
-        return _live_step(vehicle_params, driver, model, track, v_ref, config, c)
+        return _live_step(vehicle_params, driver, ctx.model, track, ctx.v_ref, config, c)
 
     def one(c, _):
         return jax.lax.cond(c.done | (c.i >= n_steps), _frozen, live, c)
@@ -370,10 +398,45 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
         # carry per step; docs/performance.md, "Gradients")
         one = jax.checkpoint(one)
 
-    def chunk(c, _):  # one recording interval: keep the record of its first step
+    def chunk(c, _):
         c, recs = jax.lax.scan(one, c, None, length=config.record_every)
         return c, jax.tree_util.tree_map(lambda r: r[0], recs)
 
+    return chunk
+
+
+def advance_lap(
+    vehicle_params,
+    driver,
+    track,
+    ctx: LapContext,
+    carry: LapCarry,
+    config: SimConfig,
+    n_steps: int,
+    n_records: int,
+):
+    """Advance a lap by ``n_records`` recording intervals (a ``scan``; traceable, both
+    ``n_steps`` and ``n_records`` static): ``(carry, History with leading axis n_records)``.
+
+    Steps past the finish or past ``n_steps`` repeat the last record (``active`` False), so
+    :func:`start_lap`, then :func:`advance_lap` until ``carry.done``, then
+    :func:`finish_lap` gives the lap of :func:`simulate_lap` in pieces (the command line
+    runs it so, to show progress and to stop on Ctrl-C: :mod:`diffveh.sim.chunked`).
+    """
+    chunk = _interval(vehicle_params, driver, track, ctx, config, n_steps)
+    return jax.lax.scan(chunk, carry, None, length=n_records)
+
+
+def finish_lap(carry: LapCarry, config: SimConfig, n_steps: int):
+    """The lap's :class:`Summary` from its last carry, and the record repeated after the
+    finish (the frozen last record)."""
+    summary = metrics.finalise(carry.metrics, carry.state.s, n_steps * config.dt)
+    return summary, _frozen(carry)[1]
+
+
+def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
+    ctx, carry0 = start_lap(vehicle_params, driver, track, limits, config, n_steps)
+    chunk = _interval(vehicle_params, driver, track, ctx, config, n_steps)
     n_records = n_steps // config.record_every
     final, hist, n_run = loop.run(
         chunk,
@@ -384,12 +447,11 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
         block=BLOCK_RECORDS,
     )
     # records the loop never reached (it stopped early): the frozen last record
+    summary, frozen = finish_lap(final, config, n_steps)
     reached = jnp.arange(n_records) < n_run
-    frozen = _frozen(final)[1]
     hist = jax.tree_util.tree_map(
         lambda h, f: jnp.where(reached.reshape((-1,) + (1,) * (h.ndim - 1)), h, f), hist, frozen
     )
-    summary = metrics.finalise(final.metrics, final.state.s, t_budget)
     return LapResult(history=hist, summary=summary)
 
 

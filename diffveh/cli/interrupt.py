@@ -1,0 +1,101 @@
+"""Ctrl-C that stops a command within two seconds, even inside a compiled computation.
+
+Python delivers SIGINT as ``KeyboardInterrupt`` only when the main thread runs Python code:
+while it waits inside XLA (compiling, or a long computation) the interrupt waits too, and
+at exit the runtime still waits for the computation. The long runs of the command line are
+chunked (:mod:`diffveh.sim.chunked`), so the interrupt lands within a chunk and what is done
+is kept; for the rest (compiling, a step that cannot be chunked) a watchdog thread learns of
+the signal at once through :func:`signal.set_wakeup_fd` and, if the main thread has not
+answered within :data:`GRACE_S`, ends the process with exit status 130. A second Ctrl-C
+ends it at once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import signal
+import socket
+import sys
+import threading
+import time
+
+__all__ = ["GRACE_S", "SAVE_S", "watchdog"]
+
+#: Seconds the main thread has to answer a Ctrl-C (reach Python code) before the process ends.
+GRACE_S = 1.5
+#: Seconds it then has to write what is done before the process ends anyway.
+SAVE_S = 5.0
+
+
+class _Watch:
+    def __init__(self):
+        self.signalled_at: float | None = None
+        self.answered = threading.Event()
+        self.count = 0
+
+
+@contextlib.contextmanager
+def watchdog():
+    """Within this block, Ctrl-C raises ``KeyboardInterrupt`` as usual when the main thread
+    can take it, and ends the process (status 130) when it cannot within :data:`GRACE_S`.
+
+    Outside the main thread (an embedding application) it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    watch = _Watch()
+    rsock, wsock = socket.socketpair()
+    rsock.setblocking(False)
+    wsock.setblocking(False)
+    stop = threading.Event()
+
+    def handler(signum, frame):
+        # runs in the main thread: it is responsive, so let it unwind and save
+        watch.answered.set()
+        raise KeyboardInterrupt
+
+    def watcher():
+        while not stop.is_set():
+            ready, _, _ = select.select([rsock], [], [], 0.2)
+            if not ready:
+                continue
+            try:
+                data = rsock.recv(64)
+            except BlockingIOError:
+                continue
+            if signal.SIGINT not in data:
+                continue
+            watch.count += 1
+            if watch.count > 1:
+                _exit("interrupted again; stopping now")
+            watch.signalled_at = time.monotonic()
+            if not watch.answered.wait(GRACE_S):
+                _exit("interrupted (stopped inside a computation; nothing to keep)")
+            # answered: give the main thread time to write what it has, then stop anyway
+            if stop.wait(SAVE_S):
+                return
+            _exit("interrupted (could not finish writing in time)")
+
+    old_handler = signal.signal(signal.SIGINT, handler)
+    old_fd = signal.set_wakeup_fd(wsock.fileno(), warn_on_full_buffer=False)
+    thread = threading.Thread(target=watcher, name="diffveh-ctrl-c", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        signal.set_wakeup_fd(old_fd)
+        signal.signal(signal.SIGINT, old_handler)
+        thread.join(timeout=1.0)
+        rsock.close()
+        wsock.close()
+
+
+def _exit(message: str) -> None:
+    try:
+        print(f"diffveh: {message}", file=sys.stderr, flush=True)
+    finally:
+        os._exit(130)
