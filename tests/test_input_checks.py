@@ -294,3 +294,24 @@ def test_driver_toml_syntax_and_non_finite_named(tmp_path, car, text, match):
     with pytest.raises(ValueError, match=match) as err:
         driver_io.load_driver_toml(path, car)
     assert str(path) in str(err.value)
+
+
+def test_a_line_driven_out_and_back_is_not_a_circuit(tmp_path):
+    # found by the property suite: a straight out and back has no self-intersection that the
+    # segment test sees, and passed as a track
+    x = np.concatenate([np.linspace(0.0, 500.0, 101), np.linspace(497.5, 2.5, 100)])
+    y = np.concatenate([np.zeros(101), np.full(100, 1e-9)])
+    path = _write_xy(tmp_path / "line.csv", np.column_stack([x, y]))
+    with pytest.raises(ValueError, match="encloses almost no area"):
+        track_io.load_track(path)
+
+
+@pytest.mark.parametrize("width", ["1e300", "0.01", "250"])
+def test_implausible_track_widths_are_refused(tmp_path, width):
+    xy = centreline.circle_points(80.0, 60)
+    rows = ["x_m,y_m,w_tr_right_m,w_tr_left_m"]
+    rows += [f"{x},{y},{width if i == 7 else 4.0},4.0" for i, (x, y) in enumerate(xy)]
+    path = tmp_path / "wide.csv"
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(track_io.TrackFileError, match=r"line 9: track widths .* \[0.5, 100\] m"):
+        track_io.read_track_csv(path)

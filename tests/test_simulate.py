@@ -285,7 +285,8 @@ def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
     spins on Spa, where the profile reaches 50 m/s.)"""
     trk, _ = diffveh.load_track(name)
     limits = sp.SpeedProfileParams()
-    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
+    # early exit: the batch ends with its slowest lap, not at the step budget
+    cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50, early_exit=True)
     t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
     who = (
         ("default", "machine"),

@@ -313,7 +313,7 @@ def test_non_numeric_and_non_finite_rejected(tmp_path):
         track_io.read_track_csv(_write(tmp_path, "\n".join(rows)))
     rows = _ring()
     rows[3] = rows[3].rsplit(",", 1)[0] + ",-1"
-    with pytest.raises(track_io.TrackFileError, match="widths must be positive"):
+    with pytest.raises(track_io.TrackFileError, match=r"track widths .* must lie in"):
         track_io.read_track_csv(_write(tmp_path, "\n".join(rows)))
 
 

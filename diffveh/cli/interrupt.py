@@ -87,6 +87,8 @@ def watchdog():
         yield
     finally:
         stop.set()
+        with contextlib.suppress(OSError):
+            wsock.send(b"\0")  # wake the watcher now (not a signal number it acts on)
         signal.set_wakeup_fd(old_fd)
         signal.signal(signal.SIGINT, old_handler)
         thread.join(timeout=1.0)

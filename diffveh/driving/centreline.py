@@ -50,6 +50,7 @@ from diffveh.numerics.safe import safe_atan2
 
 __all__ = [
     "DEFAULT_CONFIG",
+    "check_encloses_area",
     "check_geometry",
     "circle_points",
     "close_loop",
@@ -104,11 +105,12 @@ def check_geometry(xy, where: str = "track centreline") -> None:
         looks like kilometres; expected metres
     """
     xy = np.asarray(xy, dtype=float)
-    length = polygon_length(xy)
-    spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+    with np.errstate(over="ignore", invalid="ignore"):  # 1e300 coordinates: inf, refused
+        length = polygon_length(xy)
+        spacing = float(np.median(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+        extent = np.ptp(xy, axis=0)
     if _plausible(length, spacing):
         return
-    extent = np.ptp(xy, axis=0)
     lo, hi = TRACK_LENGTH_RANGE_M
     slo, shi = POINT_SPACING_RANGE_M
     guesses = [
@@ -123,6 +125,26 @@ def check_geometry(xy, where: str = "track centreline") -> None:
         f"{extent[1]:.4g}, median point spacing {spacing:.3g}){hint}; expected metres: a "
         f"closed length of {lo:g} m to {hi:g} m with points every {slo:g} m to {shi:g} m"
     )
+
+
+def check_encloses_area(xy, where: str = "track centreline") -> None:
+    """Reject a centreline that encloses almost no area: a line driven out and back, whose
+    overlap no segment-intersection test sees (a circle encloses L^2 / (4 pi) = 0.08 L^2;
+    this asks for 1e-4 L^2). Run it after the self-intersection check: the signed areas of
+    a figure eight's two lobes cancel.
+
+    Raises:
+        ValueError: naming ``where``, the area and the length.
+    """
+    xy = np.asarray(xy, dtype=float)
+    length = polygon_length(xy)
+    x, y = xy[:, 0], xy[:, 1]
+    area = 0.5 * abs(float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)))
+    if area < 1e-4 * length**2:
+        raise ValueError(
+            f"{where}: the centreline encloses almost no area ({area:.3g} m^2 for a length "
+            f"of {length:.4g} m): a line out and back, not a closed circuit"
+        )
 
 
 # --------------------------------------------------------------------------------------------

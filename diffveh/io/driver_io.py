@@ -78,7 +78,10 @@ def _number(path, key, value, lo, hi, factor=1.0) -> float:
     expected = f"a number in [{lo / factor:g}, {hi / factor:g}]"
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _bad(path, key, expected, value)
-    x = float(value) * factor
+    try:
+        x = float(value) * factor
+    except OverflowError:  # a TOML integer beyond the largest float
+        raise _bad(path, key, expected, value) from None
     if not math.isfinite(x) or not lo <= x <= hi:
         raise _bad(path, key, expected, value)
     return x

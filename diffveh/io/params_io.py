@@ -157,7 +157,10 @@ def _bad(path, key, expected, got) -> ValueError:
 def _number(path, key, value, expected) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise _bad(path, key, expected, value)
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # a TOML integer beyond the largest float
+        raise _bad(path, key, expected, value) from None
 
 
 def _checked(path, spec: _Field, value):
@@ -277,6 +280,8 @@ def read_toml(path: Path, what: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML: {err}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise ValueError(f"{path}: not valid TOML for a {what}: nested too deeply") from None
 
 
 def load_vehicle_toml(path: str | os.PathLike) -> VehicleParams:

@@ -25,7 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from diffveh.driving.centreline import check_geometry, close_loop
+from diffveh.driving.centreline import check_encloses_area, check_geometry, close_loop
+
+#: [m] Accepted distance from the centreline to each edge: a lane's worth at least (a car is
+#: about 2 m wide), a wide run-off at most.
+HALF_WIDTH_RANGE_M = (0.5, 100.0)
 
 #: Half width [m] used on each side for files without widths: 3.5 m, i.e. a 7 m two-lane road,
 #: slightly narrower than the narrowest racetrack-database circuit (7.4 m, Hockenheim).
@@ -214,11 +218,13 @@ def read_track_csv(path: str | Path) -> RawTrack:
     xy = values[:, :2]
     if ncol == 4:
         w_right, w_left, has_widths = values[:, 2], values[:, 3], True
-        bad = np.flatnonzero((w_right <= 0) | (w_left <= 0))
+        lo, hi = HALF_WIDTH_RANGE_M
+        bad = np.flatnonzero((w_right < lo) | (w_left < lo) | (w_right > hi) | (w_left > hi))
         if bad.size:
             raise TrackFileError(
-                f"{path}, line {linenos[bad[0]]}: track widths must be positive (w_tr_right_m, "
-                f"w_tr_left_m > 0), got {w_right[bad[0]]}, {w_left[bad[0]]}"
+                f"{path}, line {linenos[bad[0]]}: track widths (w_tr_right_m, w_tr_left_m) must "
+                f"lie in [{lo:g}, {hi:g}] m from the centreline, got {w_right[bad[0]]}, "
+                f"{w_left[bad[0]]}"
             )
     else:
         w_right = np.full(len(xy), DEFAULT_HALF_WIDTH_M)
@@ -253,6 +259,10 @@ def read_track_csv(path: str | Path) -> RawTrack:
             f"{linenos[(i + 1) % len(xy)]} crosses lines {linenos[j]}-{linenos[jn]}); "
             "expected a simple closed loop"
         )
+    try:
+        check_encloses_area(xy, f"{path}, columns 1-2 (x_m, y_m)")
+    except ValueError as err:
+        raise TrackFileError(str(err)) from None
     return RawTrack(
         name=path.stem,
         path=path,

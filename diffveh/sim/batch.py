@@ -88,7 +88,8 @@ def parse_param_spec(text: str, flag: str = "--param") -> tuple[str, np.ndarray]
                 raise ValueError("count")
             if n == 1 and lo != hi:
                 raise ValueError("count")
-            values = np.linspace(lo, hi, n)
+            with np.errstate(over="ignore", invalid="ignore"):  # huge ends: caught below
+                values = np.linspace(lo, hi, n)
         else:
             values = np.array([float(v) for v in rhs.split(",")])
     except ValueError:
