@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffveh.io import presets, tire_sets
+from diffveh.io.files import read_text
 from diffveh.io.output import write_new_text
 from diffveh.model import tire
 from diffveh.model.balance import with_roll_front_share, with_weight_front_share
@@ -262,20 +263,7 @@ def _check_consistency(params: VehicleParams, path, table) -> None:
 
 def read_toml(path: Path, what: str) -> dict:
     """The table of a TOML file; ``FileNotFoundError`` / ``ValueError`` naming the file."""
-    if path.is_dir():
-        raise ValueError(f"{path}: is a folder; expected a {what} (.toml)")
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: {what} not found")
-    try:
-        # utf-8-sig: a byte-order mark (some Windows editors write one) is not TOML syntax
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as err:
-        raise ValueError(f"{path}: cannot read the {what} ({err.strerror or err})") from None
-    except UnicodeDecodeError as err:
-        raise ValueError(
-            f"{path}: not UTF-8 text (byte {err.start}: {err.reason}); a {what} is TOML, which "
-            "is UTF-8 (save it as UTF-8)"
-        ) from None
+    text = read_text(path, what, f"a {what} (TOML, UTF-8 text)")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from diffveh.driving.centreline import check_encloses_area, check_geometry, close_loop
+from diffveh.io.files import read_text
 
 #: [m] Accepted distance from the centreline to each edge: a lane's worth at least (a car is
 #: about 2 m wide), a wide run-off at most.
@@ -163,24 +164,13 @@ def read_track_csv(path: str | Path) -> RawTrack:
         ((1159, 2), True)
     """
     path = Path(path)
-    if path.is_dir():
-        raise TrackFileError(f"{path}: is a folder; expected a track CSV file")
-    if not path.is_file():
-        raise TrackFileError(f"{path}: track file not found")
-    try:
-        # utf-8-sig: a byte-order mark (spreadsheet exports) is not part of the first cell
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as err:
-        raise TrackFileError(f"{path}: cannot read the file ({err.strerror or err})") from None
-    except UnicodeDecodeError as err:
-        raise TrackFileError(
-            f"{path}: not UTF-8 text (byte {err.start}: {err.reason}); expected a CSV text "
-            "file of x_m,y_m[,...] rows"
-        ) from None
-    if "\x00" in text:
-        raise TrackFileError(
-            f"{path}: a binary file (NUL bytes); expected a CSV text file of x_m,y_m[,...] rows"
-        )
+    text = read_text(
+        path,
+        "track file",
+        "a CSV text file of x_m,y_m[,...] rows",
+        error=TrackFileError,
+        missing=TrackFileError,
+    )
     rows = _parse_rows(path, text)
     if not rows:
         raise TrackFileError(f"{path}: empty track file (expected rows of x_m,y_m[,...])")
