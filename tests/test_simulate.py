@@ -114,7 +114,7 @@ def test_car_forced_off_track_is_flagged_and_finite(car):
 def test_car_driven_into_a_spin_is_flagged_and_finite(car):
     """All the brake torque on the rear axle (brake bias 0) saturates the rear tyres in the
     hard braking into the first corner: the car turns round (body sideslip beyond 90 deg,
-    moving backwards) while still on the track, which the heading-error test flags. The same
+    moving backwards) while still on the track, which the spin test flags. The same
     car and lap with its own bias (0.77) brakes straight and does not spin."""
     from diffveh.model.vehicle import replace_fields
     from diffveh.sim import metrics
@@ -134,16 +134,17 @@ def test_car_driven_into_a_spin_is_flagged_and_finite(car):
     assert corner[0] - 100.0 < spin_s < corner[1] < float(wide.length)
     act = np.asarray(res.active)
     he = np.asarray(res.heading_error)[act]
-    over = np.abs(he) > metrics.SPIN_HEADING_RAD
+    u = np.asarray(res.speed)[act]
+    over = (np.abs(he) > metrics.SPIN_HEADING_RAD) | (u < -metrics.SPIN_BACKWARD_MPS)
     assert over.any()
     first = int(np.argmax(over))
-    # the flag's distance is where the recorded heading error first passes the threshold
-    # (records are 10 steps apart: < 0.6 m at 30 m/s)
+    # the flag's distance is where the recorded heading error first passes the threshold or
+    # the car first moves backwards (records are 10 steps apart: < 0.6 m at 30 m/s)
     assert float(np.asarray(res.s)[act][first]) == pytest.approx(spin_s, abs=1.0)
+    assert (np.abs(he) > metrics.SPIN_HEADING_RAD).any()  # it turns right round too
     # a genuine spin, not a drift far off the line: on track when it happens ...
     assert not bool(np.asarray(res.history.off_track)[act][first])
     # ... and the car turned round: sideslip beyond 90 deg, the body moving backwards
-    u = np.asarray(res.speed)[act]
     beta = np.arctan2(np.asarray(res.lateral_velocity)[act], u)
     assert np.max(np.abs(beta)) > 0.5 * math.pi and np.min(u) < 0.0
     for name in ("offset", "speed", "yaw_rate", "lateral_acceleration", "heading_error"):
