@@ -107,11 +107,11 @@ def check_lap_outputs(args) -> None:
 
 
 def _lap_config(args):
+    from diffveh.cli.opt import check_time_step
     from diffveh.model import vehicle
     from diffveh.sim import simulate
 
-    if not (args.dt > 0 and args.dt <= 0.01):
-        raise ValueError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
+    check_time_step(args.dt)
     if not 1 <= args.jacking_iterations <= 50:
         raise ValueError(f"--jacking-iterations {args.jacking_iterations}: expected 1..50")
     # every evaluation from zero jacking force (the thesis's form, docs/physics.md sec. 4)
@@ -135,7 +135,7 @@ def cmd_lap(args) -> int:
     from diffveh.cli.progress import Phases, check_budget, print_plan, steps_bar
     from diffveh.driving import speed_profile as sp
     from diffveh.io import output, report
-    from diffveh.sim import chunked, simulate
+    from diffveh.sim import chunked, metrics, simulate
 
     # everything the user gave, checked before any computation
     check_lap_outputs(args)
@@ -192,8 +192,7 @@ def cmd_lap(args) -> int:
         "compile_s": round(compile_s, 3),
         "run_s": round(run_s, 4),
     }
-    if run.interrupted and not summary["completed"]:
-        summary["verdict"] = f"invalid: interrupted at s = {summary['distance_m']} m"
+    summary["verdict"] = metrics.verdict(summary)  # an interrupted lap says so
     plot = args.plot and not run.interrupted  # an interrupted lap keeps its data, not a figure
     if args.out or plot:
         phases.start("writing")

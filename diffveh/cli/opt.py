@@ -64,6 +64,12 @@ def limits_from_args(args):
     return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
 
 
+def check_time_step(dt: float) -> None:
+    """``--dt`` of ``lap`` and ``sweep``: a step in (0, 0.01] s (``ValueError``)."""
+    if not (dt > 0 and dt <= 0.01):
+        raise ValueError(f"--dt {dt}: expected a time step in (0, 0.01] s")
+
+
 def add_driver_args(p, defaults: bool = True) -> None:
     """``--driver PROFILE_OR_TOML`` and ``--law LAW`` (lap, sweep, optimise)."""
     from diffveh.driving import driver as drv
@@ -229,7 +235,6 @@ def register(subparsers) -> None:
 
 # ------------------------------------------------------------------------------ sweep
 def run_sweep(args) -> int:
-    import math
 
     from diffveh.cli.progress import check_budget
     from diffveh.io import driver_io, output, params_io, track_io
@@ -261,13 +266,13 @@ def run_sweep(args) -> int:
     )
     grid = batch.check_grid(grid, car)
     limits = limits_from_args(args)
-    if not (args.dt > 0 and args.dt <= 0.01):
-        raise ValueError(f"--dt {args.dt}: expected a time step in (0, 0.01] s")
+    check_time_step(args.dt)
     config = SimConfig(dt=args.dt, method=args.method, record_every=50)
     track, raw = track_io.load_track(args.track)
-    n_laps = len(skills) * math.prod(len(v) for v in grid.values())
+    names, values, _ = batch.grid_points(grid, skills)
+    n_laps = len(values)
     # the size at the step budget of the fixed limits (upper bound: slowest grid point)
-    slowest = None if on_envelope else batch.slowest_limits(limits, *_grid_arrays(grid, skills))
+    slowest = None if on_envelope else batch.slowest_limits(limits, names, values)
     est = chunked.estimate(config, simulate.n_steps_for(track, config, slowest), n_laps)
     est = {**est, "laps": n_laps, "size": f"{n_laps} laps of up to {est['steps']} steps each"}
     check_budget("sweep", est, args.force, "use fewer grid points or a larger --dt")
@@ -320,14 +325,6 @@ def run_sweep(args) -> int:
     if plot_file:
         print(f"wrote {plot_file}", file=sys.stderr if args.json else sys.stdout)
     return 130 if interrupted else 0
-
-
-def _grid_arrays(grid, skills):
-    """The (names, values) of a checked grid, as :func:`diffveh.sim.batch.grid_points`."""
-    from diffveh.sim import batch
-
-    names, values, _ = batch.grid_points(grid, skills)
-    return names, values
 
 
 # ------------------------------------------------------------------------------ optimise

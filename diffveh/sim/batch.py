@@ -488,7 +488,6 @@ def sweep(
                 "status": "interrupted" if timing["interrupted"] else "finished",
             }
         )
-        if timing["interrupted"] and not row["completed"]:
-            row["verdict"] = f"invalid: interrupted at s = {row['distance_m']} m"
+        row["verdict"] = metrics.verdict(row)  # an interrupted lap says so
         rows.append(row)
     return (rows, res) if return_result else rows

@@ -265,7 +265,8 @@ def lap_summary(res, index=None) -> dict:
 
 
 def verdict(d: dict) -> str:
-    """One line on a lap's flags (a :func:`lap_summary` dict): ``"valid"`` or why not.
+    """One line on a lap's flags (a :func:`lap_summary` dict, with ``"status":
+    "interrupted"`` for a lap that Ctrl-C stopped): ``"valid"`` or why not.
 
     Example:
         >>> verdict({"valid": False, "completed": True, "off_track": True,
@@ -275,6 +276,8 @@ def verdict(d: dict) -> str:
         ...          "spun_at_m": 90.0, "non_finite": True, "distance_m": 95.0})
         'invalid: not finished (spun at s = 90.0 m; non-finite state after s = 95.0 m)'
     """
+    if d.get("status") == "interrupted" and not d.get("completed"):
+        return f"invalid: interrupted at s = {d.get('distance_m')} m"
     if d.get("valid"):
         return "valid"
     why = []
