@@ -1,11 +1,20 @@
 """pytest configuration for the tests and the doctests: float64, XLA flags, compilation cache,
-the slow-test switch, and what is not collected.
+the test tiers, and what is not collected.
 
 At the repository root so that it applies to ``tests/`` and to the doctests of ``diffveh/`` and
 ``optimise/`` alike (``testpaths`` and ``--doctest-modules`` in pyproject.toml).
 
-Slow tests (full laps, long manoeuvres) are marked ``@pytest.mark.slow``. They are skipped in a
-plain local ``pytest`` run and run when ``CI=true`` (as in ``.ci/run``) or ``DIFFVEH_SLOW=1``.
+Tiers (each test is in exactly one; README "Development" lists what each covers):
+
+* **fast** (plain ``pytest``, the README's command): unit tests, physics checks and one
+  compiled program of each kind on small tracks.
+* **ci** (``@pytest.mark.slow``; run when ``CI=true``, as in ``.ci/run``, or
+  ``DIFFVEH_SLOW=1``): adds full laps on the thesis course and Monza, gradients against
+  central differences, the command line end to end, devices, distributed runs, Ctrl-C and
+  the notebooks' quick settings.
+* **release** (``@pytest.mark.release``; only with ``DIFFVEH_SLOW=all``): every shipped
+  circuit, reverse-mode gradients of the whole thesis lap, the notebooks' full settings;
+  run before a release.
 """
 
 import os
@@ -26,7 +35,12 @@ jax.config.update(
     "jax_compilation_cache_dir",
     os.environ.get("DIFFVEH_JAX_CACHE", os.path.join(tempfile.gettempdir(), "diffveh-jax-cache")),
 )
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+# the same cache for child processes (devices, regression, distributed, notebooks, Ctrl-C,
+# the command line run as a subprocess): JAX reads these variables at start
+os.environ["JAX_COMPILATION_CACHE_DIR"] = jax.config.jax_compilation_cache_dir
+os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0.5"
+os.environ["DIFFVEH_CACHE_DIR"] = jax.config.jax_compilation_cache_dir
 
 # Not collected, not even by ``pytest --doctest-modules .``: the study and tool scripts run
 # their work on import, the notebooks are executed by tests/test_notebooks.py, and
@@ -34,16 +48,44 @@ jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
 collect_ignore = ["studies", "scripts", "notebooks", "diffveh/cli/__main__.py"]
 
 
-def _run_slow() -> bool:
-    return os.environ.get("CI", "").lower() in {"1", "true", "yes"} or os.environ.get(
-        "DIFFVEH_SLOW", ""
-    ) not in {"", "0"}
+def tier() -> str:
+    """``"fast"``, ``"ci"`` or ``"all"`` from ``CI`` and ``DIFFVEH_SLOW`` (module docstring)."""
+    slow = os.environ.get("DIFFVEH_SLOW", "").strip().lower()
+    if slow == "all":
+        return "all"
+    if os.environ.get("CI", "").lower() in {"1", "true", "yes"} or slow not in {"", "0"}:
+        return "ci"
+    return "fast"
+
+
+def pytest_report_header(config):
+    return f"diffveh test tier: {tier()} (DIFFVEH_SLOW=1: ci, DIFFVEH_SLOW=all: release)"
 
 
 def pytest_collection_modifyitems(config, items):
-    if _run_slow():
-        return
-    skip = pytest.mark.skip(reason="slow: set DIFFVEH_SLOW=1 (CI=true runs it)")
+    level = tier()
+    skip_slow = pytest.mark.skip(reason="ci tier: set DIFFVEH_SLOW=1 (CI=true runs it)")
+    skip_release = pytest.mark.skip(reason="release tier: set DIFFVEH_SLOW=all")
     for item in items:
-        if "slow" in item.keywords:
-            item.add_marker(skip)
+        # the doctests that compile a whole rig run in the ci tier (the tests cover them)
+        if item.name in SLOW_DOCTESTS:
+            item.add_marker(pytest.mark.slow)
+        if "release" in item.keywords and level != "all":
+            item.add_marker(skip_release)
+        elif "slow" in item.keywords and level == "fast":
+            item.add_marker(skip_slow)
+
+
+#: Doctests in the ci tier: each compiles a steady-state or manoeuvre rig of its own (10-20 s
+#: on the 2-core machine); tests/test_steady_state.py and tests/test_manoeuvres.py run the
+#: same rigs in the fast tier.
+SLOW_DOCTESTS = {
+    "diffveh.sim.steady_state",
+    "diffveh.sim.steady_state.hold_circle",
+    "diffveh.sim.steady_state.hold_steer",
+    "diffveh.sim.step_steer",
+    "diffveh.sim.sine_steer",
+    "diffveh.sim.manoeuvre_rig",
+    "diffveh.sim.manoeuvres",
+    "diffveh.plot.manoeuvre.manoeuvre_figure",
+}

@@ -88,7 +88,7 @@ class LapProblem:
     """A lap on one track as a function of the parameters of ``space`` (module docstring).
 
     Attributes:
-        track: the processed track (a constant of the compiled functions).
+        track: the processed track (an argument of the compiled functions).
         space: the parameters moved and their bounds.
         config: static lap settings.
         n_steps: static number of steps.
@@ -151,26 +151,26 @@ class LapProblem:
         )
 
     # ------------------------------------------------------------------ pure functions
-    def _lap_fn(self):
-        return simulate.lap_function(self.track, self.config, self.n_steps)
-
     def params(self, x, car, driver, limits):
         """(car, driver, limits) with the values ``x`` applied."""
         return sp_space.apply(self.space.as_dict(x), car, driver, limits)
 
-    def lap(self, x, car, driver, limits) -> simulate.LapResult:
-        """The lap at parameter values ``x`` (pure; jit/vmap/grad it)."""
+    def lap(self, x, car, driver, limits, track: Track | None = None) -> simulate.LapResult:
+        """The lap at parameter values ``x`` (pure; jit/vmap/grad it) on ``track`` (default
+        the problem's own)."""
+        track = self.track if track is None else track
         c, d, lim = self.params(x, car, driver, limits)
         if self.envelope_config is not None:
             lim = envelope.envelope(c, self.envelope_config)
-        return self._lap_fn()(c, d, lim)
+        return simulate.lap(c, d, track, lim, self.config, self.n_steps)
 
-    def loss(self, x, car, driver, limits):
+    def loss(self, x, car, driver, limits, track: Track | None = None):
         """``(cost, summary)`` at ``x`` (pure)."""
-        return summary_of(self.lap(x, car, driver, limits), self.weights)
+        return summary_of(self.lap(x, car, driver, limits, track), self.weights)
 
     def value_and_grad(self, mode: str = "reverse"):
-        """``f(x, car, driver, limits) -> ((cost, summary), dcost/dx)`` (pure, not jitted).
+        """``f(x, car, driver, limits[, track]) -> ((cost, summary), dcost/dx)`` (pure, not
+        jitted).
 
         Args:
             mode: ``"reverse"`` (one backward pass) or ``"forward"`` (one forward pass with
@@ -185,16 +185,29 @@ class LapProblem:
 
     # ------------------------------------------------------------------ compiled helpers
     def jitted(self, what: str):
-        """Cached jitted versions: ``"lap"``, ``"loss"``, ``"reverse"``, ``"forward"``."""
-        cache = self.__dict__.setdefault("_jit_cache", {})
-        if what not in cache:
-            if what == "lap":
-                cache[what] = jax.jit(self.lap)
-            elif what == "loss":
-                cache[what] = jax.jit(self.loss)
+        """Jitted ``f(x, car, driver, limits)``: ``"lap"``, ``"loss"``, ``"reverse"``,
+        ``"forward"``. The track is an argument of the compiled program, not a constant: every
+        problem of the same space, settings and step budget on a track of the same size
+        bucket shares one compilation (:mod:`diffveh.sim.engine`)."""
+        if what not in ("lap", "loss", "reverse", "forward"):
+            raise ValueError(f"jitted: expected lap, loss, reverse or forward, got {what!r}")
+        key = (what, self.space, self.config, self.n_steps, self.weights, self.envelope_config)
+        fn = _JITTED.get(key)
+        if fn is None:
+            shape = dataclasses.replace(self, track=None)  # no track kept in the cache
+            if what in ("lap", "loss"):
+                fn = jax.jit(getattr(shape, what))
             else:
-                cache[what] = jax.jit(self.value_and_grad(what))
-        return cache[what]
+                fn = jax.jit(shape.value_and_grad(what))
+            _JITTED[key] = fn
+        own = self.track
+        return lambda x, car, driver, limits, track=None: fn(
+            x, car, driver, limits, own if track is None else track
+        )
+
+
+#: Jitted problem functions by (what, space, config, n_steps, weights, envelope config).
+_JITTED: dict = {}
 
 
 def default_driver(car, skill: float = 1.0) -> drv.DriverParams:

@@ -174,7 +174,9 @@ class SetupOptimiser:
         )
 
     def args(self, skill: float) -> tuple:
-        return (self.car, self.driver(skill), self.limits)
+        """The optimiser's arguments after ``x``: (car, driver, limits, track); the track is
+        an argument of the compiled programs, not a constant."""
+        return (self.car, self.driver(skill), self.limits, self.track)
 
     def base_values(self, skill: float = 1.0) -> np.ndarray:
         """The base setup's values of the optimised parameters (must lie in the box)."""

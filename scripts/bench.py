@@ -3,10 +3,15 @@
     python scripts/bench.py [--json OUT.json] [--quick] [--sections lap,batch,...]
                             [--track windsor_f463] [--batches 1,8,32,64,256]
 
-Sections, each measured in a fresh child process (x64, the host device count and the peak
-resident memory are per process; the XLA CPU small-while flag of docs/performance.md is set
-unless ``XLA_FLAGS`` is already set):
+Sections, each measured in a fresh child process (``cli`` runs the command itself; x64, the
+host device count and the peak resident memory are per process; the XLA CPU small-while flag
+of docs/performance.md is set unless ``XLA_FLAGS`` is already set):
 
+* ``cli``: ``diffveh lap`` and ``diffveh sweep`` (the largest of ``--batches`` roll shares,
+  two host devices) as a user runs them, each twice with a fresh compilation cache: wall time,
+  the commands' own ``compile_s`` and ``run_s``, laps/s.
+* ``tracks``: a lap on each shipped circuit in one process: how many lap programs the engine
+  compiles for them.
 * ``lap``: one lap of the default car with the default driver, fixed-limit profile, explicit
   Euler at 2 ms (the ``diffveh lap`` settings), float32 and float64: compile time, run time
   (best of three), us per step, and XLA's cost analysis of one step (FLOPs, transcendentals)
@@ -82,12 +87,16 @@ LAP_CONFIG = dict(dt=2e-3, method="euler")
 
 
 def _single_lap(jax, simulate, car, drv, trk, limits, cfg):
+    """The engine's lap (the library's simulate_lap and the command line's lap): compile,
+    then the best of three runs of the compiled pieces in chunks."""
+    from diffveh.sim import engine
+
     n = simulate.n_steps_for(trk, cfg, limits, drv.aggression)
     t0 = time.perf_counter()
-    comp = simulate.compile_lap(car, drv, trk, limits, cfg, n)
+    lap = engine.ChunkedLap(car, drv, trk, limits, cfg, n)
     t_compile = time.perf_counter() - t0
-    t_run, res = _best(lambda: jax.block_until_ready(comp(car, drv, trk, limits)))
-    return n, t_compile, t_run, res
+    t_run, run = _best(lambda: lap.run(car, drv, trk, limits))
+    return n, t_compile, t_run, run.result
 
 
 def child_lap(args):
@@ -265,7 +274,31 @@ def child_baselines(args):
     }
 
 
+def child_tracks(args):
+    """One lap on each shipped circuit (fixed limits, float32): how many lap programs the
+    engine compiles for them (three pieces per size bucket)."""
+    _, car, drv, limits, simulate, track_io = _setup("float32")
+    from diffveh.sim import engine
+
+    cfg = simulate.SimConfig(**LAP_CONFIG)
+    names = track_io.shipped_tracks()
+    t0 = time.perf_counter()
+    buckets = set()
+    for name in names:
+        trk, _ = track_io.load_track(name)
+        buckets.add(trk.n_points)
+        engine.simulate_lap(car, drv, trk, limits, cfg)
+    return {
+        "section": "tracks",
+        "circuits": len(names),
+        "size_buckets": len(buckets),
+        "lap_programs": engine.compilation_count(),
+        "wall_s": round(time.perf_counter() - t0, 1),
+    }
+
+
 CHILDREN = {
+    "tracks": child_tracks,
     "lap": child_lap,
     "batch": child_batch,
     "grad": child_grad,
@@ -306,7 +339,46 @@ def _child_line(out) -> str:
     return dumps({"rows": out if isinstance(out, list) else [out]}, indent=None)
 
 
-SECTIONS = tuple(CHILDREN)
+SECTIONS = (*CHILDREN, "cli")
+
+
+def _cli(argv: list[str], env: dict) -> dict:
+    """Run ``diffveh ARGV --json`` (the installed command line's path: its XLA flag, float64,
+    its compilation cache); its wall time and the JSON it prints."""
+    cmd = [sys.executable, "-m", "diffveh.cli", *argv, "--json"]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stderr)
+        raise SystemExit(f"bench: {' '.join(argv)} failed")
+    out = json.loads(proc.stdout)
+    first = out[0] if isinstance(out, list) else out
+    return {"wall_s": round(wall, 2), "compile_s": first["compile_s"], "run_s": first["run_s"]}
+
+
+def cli_rows(track: str, batch: int) -> list[dict]:
+    """The command line's own path: ``diffveh lap`` twice with a fresh compilation cache (the
+    first run compiles, the second loads), and ``diffveh sweep`` of ``batch`` roll shares on
+    two host devices, twice likewise."""
+    import tempfile
+
+    rows = []
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, DIFFVEH_CACHE_DIR=cache)
+        env.pop("XLA_FLAGS", None)  # the command line sets its own flag
+        for run in ("first", "second"):
+            r = _cli(["lap", "--track", track], env)
+            rows.append({"section": "cli", "command": "lap", "run": run, **r})
+        env_d = dict(env, XLA_FLAGS="--xla_force_host_platform_device_count=2")
+        sweep = ["sweep", "--track", track, "--param", f"roll_front_share=0.3:0.7:{batch}"]
+        for run in ("first", "second"):
+            r = _cli(sweep, env_d)
+            r["laps_per_s"] = round(batch / r["run_s"], 2)
+            rows.append({"section": "cli", "command": f"sweep B={batch}", "run": run, **r})
+    return rows
+
+
 MAX_BATCH = 4096  # [laps] beyond it a batch's histories outgrow the memory of a workstation
 BASELINE_RANGE_S = (0.1, 60.0)  # [s] of simulated time for the baselines (both are slow)
 
@@ -352,7 +424,7 @@ def _peak_gflops() -> tuple[float, str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--sections", default="lap,batch,grad,baselines")
+    ap.add_argument("--sections", default="cli,tracks,lap,batch,grad,baselines")
     ap.add_argument("--track", default="windsor_f463")
     ap.add_argument("--batches", default="1,8,32,64,256")
     ap.add_argument("--baseline-s", type=float, default=2.0)
@@ -380,6 +452,23 @@ def main(argv=None) -> int:
     print(f"load average before: {os.getloadavg()}")
     rows: list[dict] = []
     sections = args.sections.split(",")
+    if "cli" in sections:
+        b = max(int(x) for x in args.batches.split(","))
+        print(f"\n## the command line (diffveh lap / sweep on {args.track}, fresh cache)")
+        print(f"{'command':<14}{'run':>7}{'wall s':>8}{'compile s':>10}{'run s':>8}{'laps/s':>8}")
+        for r in cli_rows(args.track, b):
+            rows.append(r)
+            print(
+                f"{r['command']:<14}{r['run']:>7}{r['wall_s']:>8.2f}{r['compile_s']:>10.2f}"
+                f"{r['run_s']:>8.3f}{r.get('laps_per_s', float('nan')):>8.2f}"
+            )
+    if "tracks" in sections:
+        (r,) = _child("tracks", env)
+        rows.append(r)
+        print(
+            f"\n## the shipped circuits: {r['circuits']} circuits in {r['size_buckets']} size "
+            f"buckets, {r['lap_programs']} lap programs compiled ({r['wall_s']:.0f} s in all)"
+        )
     if "lap" in sections:
         print(f"\n## one lap ({args.track}, default car, Euler 2 ms)")
         print(

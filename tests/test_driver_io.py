@@ -116,6 +116,7 @@ def test_lap_command_takes_driver_and_law(tmp_path, capsys):
     assert out["completed"] and not out["off_track"]
 
 
+@pytest.mark.slow
 def test_sweep_command_sweeps_the_reaction_delay(tmp_path, capsys):
     trk = _stadium_csv(tmp_path)
     code = cli.main(

@@ -142,6 +142,7 @@ def test_lap_is_a_valid_base_point(setup, tracks):
     assert c[3] > 1e-6  # the narrow track's penalty is active
 
 
+@pytest.mark.slow
 def test_reverse_mode_equals_forward_mode(setup, tracks):
     for trk in tracks:
         rev, fwd = setup.base_jacobians(trk)

@@ -147,6 +147,7 @@ def _textbook_roll_frequency(p, inertia):
     return wn * math.sqrt(1 - zeta * zeta) / (2 * math.pi)
 
 
+@pytest.mark.slow
 def test_body_rolls_about_the_roll_axis_when_the_tyres_hold_the_roll_centres(car):
     """The wheels are linked to the body at the roll centres: with laterally stiff tyres
     (cornering stiffness x 20, which holds the roll centres in place) the free roll at speed

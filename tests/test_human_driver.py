@@ -34,6 +34,7 @@ def stadium():
     return centreline.process(xy, np.full(n, 4.0), np.full(n, 4.0), correct_widths=False)
 
 
+@pytest.mark.slow
 def test_delay_gradient_matches_central_differences(car, stadium):
     """d(cost)/d(reaction delay) and d/d(steer lag) by forward and reverse mode against
     central differences (2 %). The delay sits mid-way between two steps (0.1211 s = 60.55
@@ -67,7 +68,12 @@ def test_delay_gradient_matches_central_differences(car, stadium):
 
 @pytest.mark.slow
 def test_zero_delay_reproduces_the_laps_before_the_human_driver(car):
-    trk, _ = diffveh.load_track("windsor_f463")
+    _, raw = diffveh.load_track("windsor_f463")
+    # the track as it was then: round(length / ds) samples (2500), not the size bucket (2656)
+    length = centreline.polygon_length(raw.xy)
+    trk = centreline.process(
+        raw.xy, raw.w_right, raw.w_left, correct_widths=raw.has_widths, n_samples=round(length)
+    )
     # the settings of those laps: 10 cold jacking passes (the warm-started default gives the
     # same lap within 1 ms, tests/test_lap_regression.py, but not to 1e-9 s)
     cfg = diffveh.SimConfig(dt=2e-3, method="euler", jacking_passes=None)

@@ -117,6 +117,7 @@ def test_measured_convergence_order_on_the_vehicle(reference, method, dt0, expec
     assert np.all(np.abs(orders - expected) < 0.5), (errors, orders)
 
 
+@pytest.mark.slow
 def test_default_step_is_converged_on_a_ten_second_manoeuvre():
     """Halving the default step (RK4, 1 ms) changes the final state of a 10 s sinusoidal-steer
     manoeuvre by < 1e-6 m in position, < 1e-8 m/s in speed and < 1e-9 rad in the angles
@@ -148,6 +149,7 @@ def _run_from_rest(dt, n, method):
     return jax.lax.fori_loop(0, n, lambda k, y: integrate.step(_launch, y, k * dt, dt, method), y0)
 
 
+@pytest.mark.slow
 def test_standing_start_stays_finite_and_converges():
     """From standstill: with the relaxed slip ratio (diffveh.model.wheel) the wheel-spin mode at
     rest

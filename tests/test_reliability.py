@@ -24,7 +24,7 @@ from diffveh.cli.app import main
 from diffveh.driving import centreline, driver
 from diffveh.driving.speed_profile import SpeedProfileParams
 from diffveh.io import output, presets
-from diffveh.sim import chunked, metrics, simulate
+from diffveh.sim import chunked, engine, metrics, simulate
 
 
 def _strict(text: str):
@@ -103,13 +103,14 @@ def test_assemble_fills_the_unreached_records_with_the_frozen_one():
     np.testing.assert_array_equal(out["a"][:, 3:], [[5, 5], [6, 6]])
 
 
+@pytest.mark.slow
 def test_chunked_lap_is_the_lap_of_simulate_lap_and_stops_when_interrupted(ring):
     car = presets.default_car()
     d = driver.make_driver(car)
     limits, cfg = SpeedProfileParams(), simulate.SimConfig()
     n = simulate.n_steps_for(ring, cfg, limits)
     full = simulate.simulate_lap(car, d, ring, limits, cfg)
-    lap = chunked.ChunkedLap(car, d, ring, limits, cfg, n, records_per_chunk=37)
+    lap = engine.ChunkedLap(car, d, ring, limits, cfg, n, records_per_chunk=37)
     run = lap.run(car, d, ring, limits)
     assert not run.interrupted and run.n_chunks < lap.n_chunks  # stopped at the finish
     np.testing.assert_allclose(float(run.result.lap_time), float(full.lap_time), atol=1e-9)
@@ -321,7 +322,7 @@ def _no_lap(monkeypatch):
     def refuse(*a, **k):
         raise AssertionError("the lap was compiled before the inputs were checked")
 
-    monkeypatch.setattr(chunked.ChunkedLap, "__init__", refuse)
+    monkeypatch.setattr(engine.ChunkedLap, "__init__", refuse)
     monkeypatch.setattr(chunked, "run_chunks", refuse)
 
 

@@ -12,7 +12,7 @@ import diffveh
 from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
 from diffveh.io import track_io
-from diffveh.sim import simulate
+from diffveh.sim import engine
 
 FAST = diffveh.SimConfig(dt=2e-3, method="euler", record_every=10)
 
@@ -157,9 +157,9 @@ def test_car_driven_into_a_spin_is_flagged_and_finite(car):
 
 def test_second_call_with_other_parameters_does_not_recompile(car, stadium):
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
-    before = simulate.compilation_count()
+    before = engine.compilation_count()
     diffveh.simulate_lap(car, diffveh.make_driver(car, kp=2.5), stadium, limits, FAST)
-    mid = simulate.compilation_count()
+    mid = engine.compilation_count()
     other_car = diffveh.get_preset("oversteer")
     diffveh.simulate_lap(
         other_car,
@@ -168,8 +168,8 @@ def test_second_call_with_other_parameters_does_not_recompile(car, stadium):
         sp.SpeedProfileParams(a_lat_max=7.0, v_max=28.0),
         FAST,
     )
-    assert simulate.compilation_count() == mid
-    assert mid <= before + 1  # at most the first compilation for this config
+    assert engine.compilation_count() == mid
+    assert mid <= before + 3  # at most the first compilation of the three lap pieces
 
 
 def test_n_steps_is_static_and_rounded(stadium):
@@ -275,8 +275,8 @@ def test_lap_result_reads_summary_then_history(car, stadium):
         _ = res.no_such_field
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(track_io.shipped_tracks()))
+@pytest.mark.release
 def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
     """Every preset but oversteer-linear (whose critical speed, ~45 m/s, lies within the
     default profile's 50 m/s) completes every circuit on track, never faster than the

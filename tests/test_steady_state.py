@@ -173,6 +173,7 @@ def test_cli_bad_input_gives_one_error_line_and_status_2(capsys, argv, fragment)
     assert captured.out == ""
 
 
+@pytest.mark.slow
 def test_cli_json_and_plot(capsys, tmp_path):
     plot = tmp_path / "handling.png"
     status = cli.main(

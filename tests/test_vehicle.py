@@ -382,6 +382,7 @@ def _flat(ds):
     return jnp.concatenate([jnp.ravel(x) for x in jax.tree_util.tree_leaves(ds)])
 
 
+@pytest.mark.slow
 def test_check_grads_with_respect_to_parameters(car, cornering_state):
     """Forward and reverse mode against central differences (order 1).
 
@@ -404,6 +405,7 @@ def test_check_grads_with_respect_to_parameters(car, cornering_state):
     check_grads(jax.jit(f), args, order=1, modes=("fwd", "rev"), atol=1e-4, rtol=1e-4)
 
 
+@pytest.mark.slow
 def test_check_grads_with_respect_to_state(car, cornering_state):
     s, c = cornering_state
 
@@ -440,6 +442,7 @@ def _low_speed_gradients(car, s, c):
     [(0.0, 0.0), (0.0, 3.0), (0.3, 0.0), (-0.5, -1.0)],
     ids=["standstill", "spin", "creep", "reverse"],
 )
+@pytest.mark.slow
 def test_gradients_are_finite_at_low_speed(car, speed, omega):
     """Values, reverse-mode gradients (state and parameters) and forward-mode Jacobian."""
     s = dataclasses.replace(equilibrium.static_state(car, speed), omega=jnp.full(4, omega))

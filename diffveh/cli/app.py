@@ -126,6 +126,8 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    # compiled programs kept between runs (DIFFVEH_CACHE_DIR=off turns it off)
+    xla.enable_cache()
     from diffveh.cli.interrupt import watchdog
 
     parser = build_parser()

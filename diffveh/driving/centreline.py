@@ -57,6 +57,7 @@ __all__ = [
     "polygon_length",
     "process",
     "raw_curvature",
+    "sample_count",
     "stadium_points",
 ]
 
@@ -220,8 +221,37 @@ def _periodic_integral(values, period):
 #: The default pre-processing settings (1 m spacing, 15 m smoothing wavelength).
 DEFAULT_CONFIG = TrackConfig()
 
+#: Size buckets of a processed track: sample counts 2^(k/8) rounded up to a multiple of 16.
+#: The sample count is the only thing about a track that a compiled lap depends on (the
+#: track itself is a traced argument), so circuits whose lengths are within ~9 % of each
+#: other share one compiled program; the spacing is at most ``ds_m`` and
+#: at least 0.89 of it (0.92 above 300 m at the default 1 m).
+BUCKETS_PER_OCTAVE = 8
 
-def process(xy, w_right, w_left, config: TrackConfig = DEFAULT_CONFIG, *, correct_widths=True):
+
+def sample_count(length: float, ds_m: float) -> int:
+    """Samples of a processed track of closed ``length`` [m] at spacing at most ``ds_m`` [m]:
+    the smallest bucket (:data:`BUCKETS_PER_OCTAVE`) at or above ``length / ds_m``, at
+    least 16.
+
+    Example:
+        >>> sample_count(2458.0, 1.0), sample_count(2500.0, 1.0), sample_count(5793.0, 1.0)
+        (2656, 2656, 6320)
+    """
+    need = max(16.0, float(length) / float(ds_m))
+    k = math.ceil(BUCKETS_PER_OCTAVE * math.log2(need) - 1e-9)
+    return int(16 * math.ceil(2.0 ** (k / BUCKETS_PER_OCTAVE) / 16 - 1e-9))
+
+
+def process(
+    xy,
+    w_right,
+    w_left,
+    config: TrackConfig = DEFAULT_CONFIG,
+    *,
+    correct_widths=True,
+    n_samples: int | None = None,
+):
     """Turn closed centreline points into a uniformly sampled, smoothed :class:`Track`.
 
     Args:
@@ -231,6 +261,9 @@ def process(xy, w_right, w_left, config: TrackConfig = DEFAULT_CONFIG, *, correc
         config: static settings (spacing, smoothing wavelength).
         correct_widths: keep the file's edges fixed when smoothing moves the centreline (set
             False when the widths are a default rather than measured).
+        n_samples: the number of samples; default the size bucket of :func:`sample_count`
+            (pin it only to reproduce a track processed before the buckets, at
+            ``round(length / ds_m)`` samples).
 
     Returns:
         The processed :class:`Track`.
@@ -255,7 +288,9 @@ def process(xy, w_right, w_left, config: TrackConfig = DEFAULT_CONFIG, *, correc
             f"{length:.4g} m (a longer cut-off removes the track's shape)"
         )
     xy = jnp.asarray(xy)
-    m = max(round(length / config.ds_m), 8)
+    m = sample_count(length, config.ds_m) if n_samples is None else int(n_samples)
+    if m < 8:
+        raise ValueError(f"n_samples: expected at least 8 samples, got {m}")
     return _process(
         xy,
         jnp.asarray(w_right, dtype=xy.dtype),

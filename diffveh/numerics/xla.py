@@ -17,7 +17,7 @@ Example:
 from __future__ import annotations
 
 import os
-from collections.abc import MutableMapping
+from collections.abc import Mapping, MutableMapping
 
 #: The option diffveh sets, and its value.
 OPTION = "--xla_backend_extra_options"
@@ -37,3 +37,48 @@ def configure(environ: MutableMapping[str, str] | None = None) -> str:
     if OPTION not in current:
         env["XLA_FLAGS"] = f"{current} {FLAG}".strip()
     return env["XLA_FLAGS"]
+
+
+#: Values of ``DIFFVEH_CACHE_DIR`` that turn the persistent compilation cache off.
+CACHE_OFF = ("", "0", "off", "none", "no", "false")
+
+
+def cache_dir(environ: Mapping[str, str] | None = None) -> str | None:
+    """The folder of the command line's persistent compilation cache, or None when it is off.
+
+    ``DIFFVEH_CACHE_DIR`` names it (one of :data:`CACHE_OFF` turns it off); by default it is
+    ``$XDG_CACHE_HOME/diffveh/jax`` (``~/.cache/diffveh/jax``).
+
+    Example:
+        >>> cache_dir({"DIFFVEH_CACHE_DIR": "off"}) is None
+        True
+        >>> cache_dir({"XDG_CACHE_HOME": "/tmp/c"})
+        '/tmp/c/diffveh/jax'
+    """
+    env = os.environ if environ is None else environ
+    if "DIFFVEH_CACHE_DIR" in env:
+        value = env["DIFFVEH_CACHE_DIR"]
+        return None if value.strip().lower() in CACHE_OFF else os.path.expanduser(value)
+    base = env.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "diffveh", "jax")
+
+
+def enable_cache(environ: Mapping[str, str] | None = None) -> str | None:
+    """Turn on JAX's persistent compilation cache in :func:`cache_dir` (the command line's
+    default: a second run of the same command loads its programs instead of compiling them).
+    A folder that cannot be created leaves the cache off. Returns the folder or None."""
+    folder = cache_dir(environ)
+    if folder is None:
+        return None
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return None
+    if not os.access(folder, os.W_OK):
+        return None
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", folder)
+    # every lap piece and helper program, not only the slow ones
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    return folder

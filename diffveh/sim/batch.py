@@ -3,15 +3,13 @@
 A sweep flattens its grid to one batch axis, in ``itertools.product`` order over the swept
 parameters (in the order given; the last one varies fastest) and then the driver skills
 (fastest of all): point ``i`` of a grid with values ``v1 (n1), v2 (n2)`` and skills ``s (k)``
-is ``(v1[i // (n2 k)], v2[(i // k) % n2], s[i % k])``. The whole batch runs as one jitted
-``vmap`` of the pure lap (:func:`diffveh.sim.simulate.lap_function`) with one compilation: the
-number of steps is fixed at the slowest speed-profile limits of the grid.
-
-:func:`batched_lap_function` is the batch-axis function on its own (arrays with a leading
-batch axis in, a batched :class:`~diffveh.sim.simulate.LapResult` out), kept separate from the
-grid bookkeeping so that it can be sharded over devices. :func:`batched_laps` runs the same
-laps in chunks (:func:`batched_stages`, :mod:`diffveh.sim.chunked`): a progress bar over the
-steps, the batch ends with its slowest lap, and Ctrl-C keeps the laps so far.
+is ``(v1[i // (n2 k)], v2[(i // k) % n2], s[i % k])``. :func:`expand_grid` turns the grid
+into every point's (car, driver, limits) with a leading batch axis, and the lap engine
+(:func:`diffveh.sim.engine.run_batch`) runs them as the ``vmap`` of the one lap program, in
+chunks (a progress bar over the steps, the batch ends with its slowest lap, Ctrl-C keeps the
+laps so far), sharded over devices. The program depends only on the batch size, the track's
+size bucket and the lap settings, not on which parameters are swept: the number of steps is
+fixed at the slowest speed-profile limits of the grid.
 
 Why this module is longer than 400 lines: the grid's parsing and validation, the batch
 function (whole and in chunks) and the rows it returns are one unit that a sweep walks
@@ -39,8 +37,8 @@ Example (skipped in the doctests: ten full laps of Monza take minutes on a 2-cor
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
-import math
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -48,20 +46,17 @@ from collections.abc import Mapping, Sequence
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import NamedSharding, PartitionSpec
 from tqdm import tqdm
 
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track
 from diffveh.model import balance, envelope, vehicle
-from diffveh.sim import chunked, devices, metrics, parameters, simulate
-from diffveh.sim.lap_result import LapResult
+from diffveh.sim import devices, engine, metrics, parameters, simulate
 
-#: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records,
-#: and the early exit for :func:`batched_lap_function` (the batch ends with its slowest lap,
-#: not at the step budget; sweeps are not reverse-differentiated; :func:`batched_laps` runs
-#: in chunks and stops there anyway).
+#: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records;
+#: :func:`batched_laps` runs in chunks and ends with the batch's slowest lap (``early_exit``
+#: matters only to the pure lap, :func:`diffveh.sim.simulate.lap`).
 SWEEP_CONFIG = simulate.SimConfig(dt=2e-3, method="euler", record_every=50, early_exit=True)
 _DEFAULT_LIMITS = sp.SpeedProfileParams()
 
@@ -181,84 +176,26 @@ def point_params(names, v, skill, car, driver, limits):
     return parameters.apply(values, car, driver, limits, skill=skill)
 
 
-def batched_lap_function(
-    track: Track, config: simulate.SimConfig, n_steps: int, names, envelope_config=None
-):
-    """The batch-axis function: ``f(car, driver, limits, values, skills) -> (res, extra)``.
+@functools.partial(jax.jit, static_argnames=("names", "envelope_config"))
+def expand_grid(car, driver, limits, values, skills, *, names, envelope_config=None):
+    """Every grid point's (car, driver, limits) with a leading batch axis (one small program
+    per grid layout): ``values`` (B, P) in the order of ``names``, ``skills`` (B,). With
+    ``envelope_config`` each point's limits are the g-g-v envelope of *its own* car
+    (:func:`diffveh.model.envelope.envelope`), so a setup with more grip gets a faster
+    target. Also returns each point's front roll-stiffness share."""
 
-    ``values`` (B, P) (columns in the order of ``names``) and ``skills`` (B,) carry the batch
-    axis; ``car``, ``driver``, ``limits`` are the shared base parameters. ``res`` is the
-    batched :class:`~diffveh.sim.simulate.LapResult`, ``extra`` a dict of (B,) arrays:
-    ``roll_front_share`` and ``profile_lap_time`` (reference-profile lap time) per point.
-    With ``envelope_config`` (an :class:`~diffveh.model.envelope.EnvelopeConfig`) each point drives
-    on the QSS profile of *its own* car's envelope (computed inside the batch, so a setup
-    with more grip gets a faster target) and ``limits`` is not used.
-    Pure (not jitted): jit it, or shard the batch axis.
-    """
-    names = tuple(names)
-    lap = simulate.lap_function(track, config, n_steps)
-
-    def one(v, skill, car, driver, limits):
+    def one(v, skill):
         c, d, lim = point_params(names, v, skill, car, driver, limits)
         if envelope_config is not None:
             lim = envelope.envelope(c, envelope_config)
-        res = lap(c, d, lim)
-        extra = {
-            "roll_front_share": balance.roll_front_share(c),
-            "profile_lap_time": sp.profile_lap_time(
-                track, simulate.reference_speed(track, lim, d.aggression)
-            ),
-        }
-        return res, extra
+        return c, d, lim, balance.roll_front_share(c)
 
-    batched = jax.vmap(one, in_axes=(0, 0, None, None, None))
-
-    def f(car, driver, limits, values, skills):
-        return batched(jnp.asarray(values), jnp.asarray(skills), car, driver, limits)
-
-    return f
+    return jax.vmap(one)(jnp.asarray(values), jnp.asarray(skills))
 
 
-def batched_stages(track, config, n_steps: int, names, envelope_config, records_per_chunk: int):
-    """The batch's lap in three pieces, each over the batch axis (:mod:`diffveh.sim.chunked`):
-
-    * ``start(car, driver, limits, values, skills) -> (ctx, carry, extra)``: each point's
-      parameters, speed profile (its own car's envelope with ``envelope_config``) and
-      initial carry; ``extra`` as in :func:`batched_lap_function`;
-    * ``advance(car, driver, limits, values, skills, ctx, carry) -> (carry, history)``:
-      ``records_per_chunk`` recording intervals of every lap;
-    * ``finish(carry) -> (summary, frozen record)``.
-    """
-    names = tuple(names)
-
-    def start_one(v, skill, car, driver, limits):
-        c, d, lim = point_params(names, v, skill, car, driver, limits)
-        if envelope_config is not None:
-            lim = envelope.envelope(c, envelope_config)
-        ctx, carry = simulate.start_lap(c, d, track, lim, config, n_steps)
-        extra = {
-            "roll_front_share": balance.roll_front_share(c),
-            "profile_lap_time": sp.profile_lap_time(track, ctx.v_ref),
-        }
-        return ctx, carry, extra
-
-    def advance_one(v, skill, car, driver, limits, ctx, carry):
-        c, d, _ = point_params(names, v, skill, car, driver, limits)
-        return simulate.advance_lap(c, d, track, ctx, carry, config, n_steps, records_per_chunk)
-
-    def finish_one(carry):
-        return simulate.finish_lap(carry, config, n_steps)
-
-    start = jax.vmap(start_one, in_axes=(0, 0, None, None, None))
-    advance = jax.vmap(advance_one, in_axes=(0, 0, None, None, None, 0, 0))
-
-    def start_b(car, driver, limits, values, skills):
-        return start(jnp.asarray(values), jnp.asarray(skills), car, driver, limits)
-
-    def advance_b(car, driver, limits, values, skills, ctx, carry):
-        return advance(jnp.asarray(values), jnp.asarray(skills), car, driver, limits, ctx, carry)
-
-    return start_b, advance_b, jax.vmap(finish_one)
+@jax.jit
+def _profile_lap_times(track, ctx):
+    return jax.vmap(lambda v: sp.profile_lap_time(track, v))(ctx.v_ref)
 
 
 def batched_laps(
@@ -278,7 +215,7 @@ def batched_laps(
     """Run a flattened grid as one jitted batch; returns (LapResult, extra, timing dict).
 
     ``envelope_config``: drive each point on its own car's QSS profile
-    (:func:`batched_lap_function`).
+    (:func:`expand_grid`).
 
     The batch axis is sharded over ``mesh`` (all devices by default, :mod:`diffveh.sim.devices`):
     each device runs its slice of the batch; results equal the one-device ones.
@@ -301,19 +238,12 @@ def batched_laps(
     n_pad = (-b) % n_dev  # pad to whole slices per device by repeating the last point
     values = np.concatenate([values, np.repeat(values[-1:], n_pad, axis=0)], axis=0)
     skills = np.concatenate([np.asarray(skills), np.repeat(np.asarray(skills)[-1:], n_pad)])
-    values, skills = devices.put_batched(mesh, values, skills)  # global arrays if multi-process
-    replicated = NamedSharding(mesh, PartitionSpec())
-    split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
-    k = chunked.chunk_records(config, n_steps, len(skills))
-    start, advance, finish = batched_stages(track, config, n_steps, names, envelope_config, k)
-    rep3, sp2 = (replicated,) * 3, (split,) * 2
-    start = jax.jit(start, in_shardings=(*rep3, *sp2), out_shardings=split)
-    advance = jax.jit(advance, in_shardings=(*rep3, *sp2, split, split), out_shardings=split)
-    finish = jax.jit(finish, in_shardings=(split,), out_shardings=split)
-    n_records = n_steps // config.record_every
-    n_chunks = math.ceil(n_records / k)
-    # progress: compile, then the integrator steps (chunks of k records) on a tqdm bar on a
-    # terminal; in a log (stderr not a terminal) one line per stage instead
+    cars, drivers, lims, share = expand_grid(
+        car, driver, limits, values, skills, names=tuple(names), envelope_config=envelope_config
+    )
+    cars, drivers, lims, share = devices.put_batched(mesh, cars, drivers, lims, share)
+    # progress: compile, then the integrator steps (chunks) on a tqdm bar on a terminal; in a
+    # log (stderr not a terminal) one line per stage instead
     tty = progress and sys.stderr.isatty()
     with tqdm(
         total=n_steps,
@@ -336,34 +266,33 @@ def batched_laps(
             f"{config.dt * 1e3:g} ms, {config.method})"
         )
         t0 = time.perf_counter()
-        args = (car, driver, limits, values, skills)
-        ctx, carry0, _ = jax.eval_shape(start, *args)
-        start = start.lower(*args).compile()
-        advance = advance.lower(*args, ctx, carry0).compile()
-        finish = finish.lower(carry0).compile()
-        t_compile = time.perf_counter() - t0
-        note(f"compiled in {t_compile:.1f} s; running {b} laps")
-        t0 = time.perf_counter()
-        ctx, carry, extra = start(*args)
-        steps_per_chunk = k * config.record_every
+        clock = {}
 
-        def on_chunk(i, c):
-            bar.update(min(steps_per_chunk, n_steps - bar.n))
+        def compiled():
+            clock["compile_s"] = time.perf_counter() - t0
+            clock["t1"] = time.perf_counter()
+            note(f"compiled in {clock['compile_s']:.1f} s; running {b} laps")
 
-        carry, recs, interrupted = chunked.run_chunks(
-            lambda c: advance(*args, ctx, c),
-            carry,
-            n_chunks,
-            done=lambda c: bool(np.all(devices.gather(c.done))),
-            on_chunk=on_chunk,
-            fetch=lambda r: jax.device_get(devices.gather(r)),
+        run, ctx = engine.run_batch(
+            cars,
+            drivers,
+            track,
+            lims,
+            config,
+            n_steps,
+            mesh=mesh,
+            on_chunk=lambda n: bar.update(min(n, n_steps - bar.n)),
+            on_compiled=compiled,
         )
-        summary, frozen = jax.device_get(devices.gather(finish(carry)))
-        hist = chunked.assemble(recs, frozen, n_records, axis=1)
-        res = LapResult(history=hist, summary=summary)
-        extra = jax.device_get(devices.gather(extra))
-        t_run = time.perf_counter() - t0
-        res, extra = jax.tree_util.tree_map(lambda y: y[:b], (res, extra))
+        t_prof = jax.device_get(devices.gather(_profile_lap_times(track, ctx)))
+        extra = {
+            "roll_front_share": np.asarray(jax.device_get(devices.gather(share))),
+            "profile_lap_time": np.asarray(t_prof),
+        }
+        t_compile = clock["compile_s"]
+        t_run = time.perf_counter() - clock["t1"]
+        interrupted, recs_n = run.interrupted, run.n_chunks
+        res, extra = jax.tree_util.tree_map(lambda y: y[:b], (run.result, extra))
         note(
             f"compiled in {t_compile:.1f} s, ran {b} laps in {t_run:.1f} s "
             f"({t_run / b:.2f} s per lap) on {n_dev} device(s)"
@@ -374,7 +303,7 @@ def batched_laps(
         "run_s": t_run,
         "n_steps": n_steps,
         "devices": n_dev,
-        "chunks": len(recs),
+        "chunks": recs_n,
         "interrupted": interrupted,
     }
     return res, extra, timing

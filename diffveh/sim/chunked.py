@@ -1,38 +1,17 @@
-"""A lap (or a batch of laps) run in chunks from the host: progress, early stop and Ctrl-C.
+"""The host side of a chunked run: the chunk loop, the assembled history, the size estimate.
 
-:func:`diffveh.sim.simulate.simulate_lap` is one compiled program: once started it cannot be
-stopped short of killing the process, and it says nothing until it ends. Here the same lap is
-three compiled pieces (:func:`~diffveh.sim.simulate.start_lap`,
+A compiled lap (:mod:`diffveh.sim.engine`) is three pieces (:func:`~diffveh.sim.simulate.start_lap`,
 :func:`~diffveh.sim.simulate.advance_lap` over ``chunk_records`` recording intervals,
-:func:`~diffveh.sim.simulate.finish_lap`) and a Python loop that calls the middle one until
-every lap is done. Between chunks the loop reports progress, and a ``KeyboardInterrupt``
-(Ctrl-C) ends it with what is done: the records so far, the metrics so far, and
-``interrupted`` set. A chunk is a fraction of a second (:func:`chunk_records`), so Ctrl-C
-takes effect within that.
-
-The laps are the same as :func:`~diffveh.sim.simulate.simulate_lap`'s: the same step,
-records frozen after the finish, the same summary (``tests/test_chunked.py``).
-
-Example:
-    >>> import numpy as np
-    >>> from diffveh.driving import centreline, driver
-    >>> from diffveh.driving.speed_profile import SpeedProfileParams
-    >>> from diffveh.io import presets
-    >>> from diffveh.sim.simulate import SimConfig, n_steps_for
-    >>> ring = centreline.process(centreline.circle_points(50.0, 100), np.full(100, 4.0),
-    ...                           np.full(100, 4.0), correct_widths=False)
-    >>> car, limits, cfg = presets.default_car(), SpeedProfileParams(), SimConfig()
-    >>> d = driver.make_driver(car)
-    >>> lap = ChunkedLap(car, d, ring, limits, cfg, n_steps_for(ring, cfg, limits))
-    >>> run = lap.run(car, d, ring, limits)
-    >>> bool(run.result.completed), run.interrupted, run.n_chunks < lap.n_chunks
-    (True, False, True)
+:func:`~diffveh.sim.simulate.finish_lap`); :func:`run_chunks` is the Python loop that calls
+the middle one until every lap is done. Between chunks the loop reports progress, and a
+``KeyboardInterrupt`` (Ctrl-C) ends it with what is done: the records so far, the metrics so
+far, and ``interrupted`` set. A chunk is a fraction of a second (:func:`chunk_records`), so
+Ctrl-C takes effect within that.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 
 import jax
@@ -45,7 +24,6 @@ __all__ = [
     "CHUNK_STEPS",
     "RECORD_BYTES",
     "STEP_COST_S",
-    "ChunkedLap",
     "ChunkedRun",
     "assemble",
     "chunk_records",
@@ -171,73 +149,3 @@ def assemble(recs: list, frozen, n_records: int, axis: int = 0):
         return h
 
     return jax.tree_util.tree_map(one, frozen, *recs)
-
-
-class ChunkedLap:
-    """One lap compiled as three pieces, to run in chunks (:func:`run_chunks`).
-
-    Compiling happens in the constructor (time it apart from the run); :meth:`run` never
-    recompiles for parameters of the same shapes.
-
-    Args:
-        vehicle_params, driver, track, limits: as for
-            :func:`~diffveh.sim.simulate.simulate_lap` (their shapes fix the program).
-        config: the lap settings.
-        n_steps: the static step budget (:func:`~diffveh.sim.simulate.n_steps_for`).
-        records_per_chunk: recording intervals per chunk (default :func:`chunk_records`).
-    """
-
-    def __init__(
-        self,
-        vehicle_params,
-        driver,
-        track,
-        limits,
-        config: simulate.SimConfig,
-        n_steps: int,
-        records_per_chunk: int | None = None,
-    ):
-        self.config, self.n_steps = config, int(n_steps)
-        self.n_records = self.n_steps // config.record_every
-        self.records_per_chunk = (
-            chunk_records(config, self.n_steps) if records_per_chunk is None else records_per_chunk
-        )
-        self.n_chunks = math.ceil(self.n_records / self.records_per_chunk)
-        cfg, n, k = config, self.n_steps, self.records_per_chunk
-
-        def start(vp, d, tr, lim):
-            return simulate.start_lap(vp, d, tr, lim, cfg, n)
-
-        def advance(vp, d, tr, ctx, carry):
-            return simulate.advance_lap(vp, d, tr, ctx, carry, cfg, n, k)
-
-        def finish(carry):
-            return simulate.finish_lap(carry, cfg, n)
-
-        self._start = jax.jit(start).lower(vehicle_params, driver, track, limits).compile()
-        ctx, carry = jax.eval_shape(start, vehicle_params, driver, track, limits)
-        # the carry is not donated: after an interrupt the last complete one is still read
-        self._advance = jax.jit(advance).lower(vehicle_params, driver, track, ctx, carry).compile()
-        self._finish = jax.jit(finish).lower(carry).compile()
-
-    def run(
-        self, vehicle_params, driver, track, limits, on_chunk: Callable | None = None
-    ) -> ChunkedRun:
-        """Run the lap; ``on_chunk(k, carry)`` after each chunk (e.g. a progress bar)."""
-        ctx, carry = self._start(vehicle_params, driver, track, limits)
-        carry, recs, interrupted = run_chunks(
-            lambda c: self._advance(vehicle_params, driver, track, ctx, c),
-            carry,
-            self.n_chunks,
-            done=lambda c: bool(c.done),
-            on_chunk=on_chunk,
-        )
-        summary, frozen = jax.device_get(self._finish(carry))
-        hist = assemble(recs, frozen, self.n_records)
-        steps = len(recs) * self.records_per_chunk * self.config.record_every
-        return ChunkedRun(
-            result=LapResult(history=hist, summary=summary),
-            interrupted=interrupted,
-            n_chunks=len(recs),
-            steps_run=min(steps, self.n_steps),
-        )

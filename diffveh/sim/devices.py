@@ -44,7 +44,7 @@ def batch_mesh(devices=None) -> Mesh:
 
 
 def put_batched(mesh: Mesh, *arrays):
-    """Host arrays -> arrays split along their leading axis over ``mesh``.
+    """Host arrays (or pytrees of them) -> arrays split along their leading axis over ``mesh``.
 
     On a single-process mesh the arrays are returned as they are (``jax.jit`` places them).
     On a multi-process mesh (after ``jax.distributed.initialize``) every process must hold
@@ -58,12 +58,13 @@ def put_batched(mesh: Mesh, *arrays):
     if not mesh.is_multi_process:
         return arrays
     split = NamedSharding(mesh, PartitionSpec(BATCH_AXIS))
-    out = []
-    for x in arrays:
+
+    def put(x):
         x = np.asarray(x)
         x = x.astype(jax.dtypes.canonicalize_dtype(x.dtype), copy=False)
-        out.append(jax.make_array_from_callback(x.shape, split, lambda idx, x=x: x[idx]))
-    return tuple(out)
+        return jax.make_array_from_callback(x.shape, split, lambda idx, x=x: x[idx])
+
+    return tuple(jax.tree_util.tree_map(put, a) for a in arrays)
 
 
 def gather(tree):

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 
 import jax
 import jax.numpy as jnp
@@ -60,6 +61,7 @@ __all__ = [
     "controls",
     "finish_lap",
     "initial_state",
+    "lap",
     "lap_function",
     "n_steps_for",
     "reference_speed",
@@ -178,9 +180,8 @@ def n_steps_for(track_or_length, config: SimConfig, limits=None, aggression=None
     if t_max is None:
         if limits is not None and isinstance(track_or_length, Track):
             a = 1.0 if aggression is None else float(aggression)
-            t_ref = float(
-                sp.profile_lap_time(track_or_length, reference_speed(track_or_length, limits, a))
-            )
+            with jax.ensure_compile_time_eval():  # concrete even inside a traced function
+                t_ref = float(reference_lap_time(track_or_length, limits, a))
             t_max = 30.0 * math.ceil((1.3 * t_ref + 20.0) / 30.0)
         else:
             length = float(
@@ -251,6 +252,12 @@ def reference_speed(track: Track, limits, aggression):
     return sp.speed_profile(track, limits)
 
 
+@jax.jit
+def reference_lap_time(track: Track, limits, aggression):
+    """[s] the reference profile's lap time (one small program per track size bucket)."""
+    return sp.profile_lap_time(track, reference_speed(track, limits, aggression))
+
+
 def _record(vehicle_params, c: LapCarry, t, out, steer, pedal, pv, excess) -> History:
     """The history entry of the state at the start of a step (at time ``t``)."""
     st = c.state
@@ -299,13 +306,18 @@ def _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget
         metrics=metrics.init(jnp.full_like(zero, t_budget)),
         last=None,
     )
-    # the record layout, from one abstract evaluation (no computation; a step does not read
-    # the last record)
-    shapes = jax.eval_shape(
-        lambda c: _live_step(vehicle_params, driver, model, track, v_ref, config, c)[1], c
-    )
-    last = jax.tree_util.tree_map(lambda sd: jnp.zeros(sd.shape, sd.dtype), shapes)
+    # the record layout: a record of the start state with zero outputs (a step does not read
+    # the last record; building it here costs no trace of the step)
+    four = jnp.zeros((4,), zero.dtype)
+    out = types.SimpleNamespace(ay=zero, fz=four, utilisation=four)
+    last = _record(vehicle_params, c, zero, out, zero, zero, _preview_zero(zero), zero)
+    last = jax.tree_util.tree_map(jnp.zeros_like, last)
     return dataclasses.replace(c, last=last)
+
+
+def _preview_zero(zero):
+    """A stand-in preview with a zero target speed (the record layout's)."""
+    return types.SimpleNamespace(v_target=zero)
 
 
 def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c: LapCarry):
@@ -434,7 +446,12 @@ def finish_lap(carry: LapCarry, config: SimConfig, n_steps: int):
     return summary, _frozen(carry)[1]
 
 
-def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
+def lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int) -> LapResult:
+    """The pure lap: :func:`start_lap`, then every recording interval, then
+    :func:`finish_lap`, in one traceable function of (car, driver, track, limits) (the
+    time loop :mod:`diffveh.numerics.loop`; ``config`` and ``n_steps`` static). ``jit``,
+    ``vmap``, ``grad`` and ``jacfwd`` take it; :func:`diffveh.sim.engine.simulate_lap` runs
+    the same pieces compiled, in chunks from the host."""
     ctx, carry0 = start_lap(vehicle_params, driver, track, limits, config, n_steps)
     chunk = _interval(vehicle_params, driver, track, ctx, config, n_steps)
     n_records = n_steps // config.record_every
@@ -455,9 +472,6 @@ def _simulate(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
     return LapResult(history=hist, summary=summary)
 
 
-_simulate_jit = jax.jit(_simulate, static_argnames=("config", "n_steps"))
-
-
 def simulate_lap(
     vehicle_params: VehicleParams,
     driver: drv.DriverParams,
@@ -465,53 +479,11 @@ def simulate_lap(
     limits: sp.SpeedProfileParams | None = None,
     config: SimConfig | None = None,
 ) -> LapResult:
-    """Simulate one lap (jitted once per track length and config).
+    """One lap on the lap engine: :func:`diffveh.sim.engine.simulate_lap` (compiled once per
+    shape; tracks of similar length share the program)."""
+    from diffveh.sim import engine  # the engine builds on this module
 
-    Args:
-        vehicle_params: the car.
-        driver: the driver (gains and internal model), see
-        :func:`diffveh.driving.driver.make_driver`.
-        track: the processed track.
-        limits: what the driver's reference speed is built from: fixed limits
-            (:class:`~diffveh.driving.speed_profile.SpeedProfileParams`, the default ones if None)
-            or
-            the car's :class:`~diffveh.model.envelope.Envelope` (QSS profile at the driver's
-            aggression).
-        config: static settings (``SimConfig()`` if None).
-
-    Returns:
-        :class:`LapResult`.
-
-    Example:
-        >>> import numpy as np
-        >>> from diffveh.driving import centreline, driver
-        >>> from diffveh.io import presets
-        >>> ring = centreline.process(centreline.circle_points(50.0, 100), np.full(100, 4.0),
-        ...                           np.full(100, 4.0), correct_widths=False)
-        >>> car = presets.get_preset("understeer")
-        >>> res = simulate_lap(car, driver.make_driver(car), ring)
-        >>> bool(res.completed and not res.off_track)
-        True
-    """
-    limits = sp.SpeedProfileParams() if limits is None else limits
-    config = SimConfig() if config is None else config
-    n_steps = n_steps_for(track, config, limits, driver.aggression)
-    return _simulate_jit(vehicle_params, driver, track, limits, config, n_steps)
-
-
-def compile_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
-    """:func:`simulate_lap`'s program compiled ahead of time, to time compilation and run apart.
-
-    Returns ``g(vehicle_params, driver, track, limits) -> LapResult`` (the same shapes and
-    ``config``/``n_steps``; calling it never recompiles).
-    """
-    return _simulate_jit.lower(vehicle_params, driver, track, limits, config, n_steps).compile()
-
-
-def compilation_count() -> int:
-    """How many lap programs :func:`simulate_lap` has compiled in this process (one per track
-    length, config and step count: a no-recompile check)."""
-    return _simulate_jit._cache_size()
+    return engine.simulate_lap(vehicle_params, driver, track, limits, config)
 
 
 def lap_function(track: Track, config: SimConfig, n_steps: int):
@@ -537,6 +509,6 @@ def lap_function(track: Track, config: SimConfig, n_steps: int):
     """
 
     def f(vehicle_params, driver, limits):
-        return _simulate(vehicle_params, driver, track, limits, config, n_steps)
+        return lap(vehicle_params, driver, track, limits, config, n_steps)
 
     return f
