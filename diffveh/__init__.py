@@ -25,7 +25,8 @@ from diffveh.model.envelope import Envelope, EnvelopeConfig, envelope
 from diffveh.model.vehicle import VehicleParams, VehicleState
 from diffveh.sim.batch import batched_laps, sweep
 from diffveh.sim.costs import CostWeights, objective
-from diffveh.sim.simulate import LapResult, SimConfig, lap_function, n_steps_for, simulate_lap
+from diffveh.sim.engine import simulate_lap
+from diffveh.sim.simulate import LapResult, SimConfig, lap_function, n_steps_for
 
 __all__ = [
     "CostWeights",

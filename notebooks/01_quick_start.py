@@ -66,7 +66,7 @@ from diffveh.model import balance, bicycle
 from diffveh.plot import lap as plot_lap
 from diffveh.plot import subplots
 from diffveh.plot import track as plot_track
-from diffveh.sim import metrics, simulate
+from diffveh.sim import engine, metrics, simulate
 from studies import notebook_setup
 from studies.thesis import markdown_table
 
@@ -137,8 +137,8 @@ display(Markdown(markdown_table(rows)))
 # %% [markdown]
 # ## One lap
 #
-# `simulate_lap` compiles the lap once per (track length, settings) and then runs it; the second
-# call below only runs. The quick settings use the command line's default scheme (explicit
+# `simulate_lap` compiles the lap once per (track size bucket, settings) and then runs it; the
+# second call below only runs. The quick settings use the command line's default scheme (explicit
 # Euler at 2 ms); the full settings use RK4 at 1 ms.
 
 # %%
@@ -148,10 +148,10 @@ config = (
     else simulate.SimConfig(dt=1e-3, method="rk4")
 )
 t0 = time.perf_counter()
-res = jax.block_until_ready(simulate.simulate_lap(car, drv, trk, limits, config))
+res = jax.block_until_ready(engine.simulate_lap(car, drv, trk, limits, config))
 t_first = time.perf_counter() - t0
 t0 = time.perf_counter()
-res = jax.block_until_ready(simulate.simulate_lap(car, drv, trk, limits, config))
+res = jax.block_until_ready(engine.simulate_lap(car, drv, trk, limits, config))
 t_second = time.perf_counter() - t0
 n_steps = simulate.n_steps_for(trk, config, limits)
 print(f"{n_steps} steps of {config.dt * 1e3:g} ms ({config.method})")

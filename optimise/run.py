@@ -7,6 +7,10 @@ checkpoint every few steps, a convergence plot and before/after lap plots. Ctrl-
 loop writes ``results.json`` with everything evaluated so far (``status = "interrupted"``) and
 then re-raises ``KeyboardInterrupt``. See docs/optimisation.md.
 
+Why this module is longer than 400 lines: creating the problem, the Adam loop with its
+checkpoints, and the results file that a resumed run reads back are one unit whose parts
+share the file format; the optimiser's pieces themselves live in :mod:`optimise.adam`.
+
 Example (a whole optimisation, minutes on the thesis course, so not run as a doctest):
     >>> opt = SetupOptimiser.create("windsor_f463", names=["roll_front_share", "a_lat_max"])
     >>> res = opt.run(skill=1.25, steps=20, out_dir="runs/windsor-1.25")  # doctest: +SKIP

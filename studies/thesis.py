@@ -28,7 +28,7 @@ import numpy as np
 from diffveh.driving import driver
 from diffveh.driving import speed_profile as sp
 from diffveh.io import presets, track_io
-from diffveh.sim import simulate
+from diffveh.sim import engine, simulate
 
 SETUPS = ("understeer", "oversteer")
 MULTIPLIERS = (1.0, 1.25, 1.5)
@@ -65,7 +65,7 @@ def run_cases(
         car = presets.get_preset(setup)
         for mult in MULTIPLIERS:
             drv = driver.make_driver(car, profile=PROFILE_OF[mult], law=law, **gains)
-            results[(setup, mult)] = simulate.simulate_lap(car, drv, track, limits, config)
+            results[(setup, mult)] = engine.simulate_lap(car, drv, track, limits, config)
     return results, track
 
 

@@ -26,7 +26,7 @@ def main() -> None:
     from diffveh.driving import driver
     from diffveh.driving import speed_profile as sp
     from diffveh.io import params_io, track_io
-    from diffveh.sim import simulate
+    from diffveh.sim import engine, simulate
 
     track, _ = track_io.load_track(args.track)
     car = params_io.get_vehicle(args.vehicle)
@@ -34,7 +34,7 @@ def main() -> None:
     cfg = simulate.SimConfig(dt=args.dt, method=args.method, record_every=1)
     print("a_lat_max  max|d util|/step  below 10 m/s  peak util  lap [s]  completed")
     for a in (float(x) for x in args.a_lat_max.split(",")):
-        res = simulate.simulate_lap(car, drv, track, sp.SpeedProfileParams(a_lat_max=a), cfg)
+        res = engine.simulate_lap(car, drv, track, sp.SpeedProfileParams(a_lat_max=a), cfg)
         active = np.asarray(res.active)
         util = np.asarray(res.utilisation)[active]
         speed = np.asarray(res.speed)[active]

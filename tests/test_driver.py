@@ -165,9 +165,8 @@ def test_preview_reads_the_track_ahead(car, circle):
     assert float(pv.kappa_target) == pytest.approx(0.01, rel=1e-3)
     assert float(pv.v_target) == pytest.approx(25.0, abs=1e-9)
     # the smooth minimum sees a slow point ahead
-    v_ref = v_ref.at[(jnp.arange(circle.n_points) > 20) & (jnp.arange(circle.n_points) < 24)].set(
-        15.0
-    )
+    # 15 m/s from 20 to 24 m: around the preview point 10 + 0.8 * 15 = 22 m
+    v_ref = v_ref.at[(circle.s > 20.0) & (circle.s < 24.0)].set(15.0)
     pv = drv.preview(d, circle, v_ref, jnp.asarray(10.0), jnp.asarray(20.0))
     assert 15.0 <= float(pv.v_target) < 15.5
 

@@ -109,7 +109,7 @@ def test_chunked_lap_is_the_lap_of_simulate_lap_and_stops_when_interrupted(ring)
     d = driver.make_driver(car)
     limits, cfg = SpeedProfileParams(), simulate.SimConfig()
     n = simulate.n_steps_for(ring, cfg, limits)
-    full = simulate.simulate_lap(car, d, ring, limits, cfg)
+    full = engine.simulate_lap(car, d, ring, limits, cfg)
     lap = engine.ChunkedLap(car, d, ring, limits, cfg, n, records_per_chunk=37)
     run = lap.run(car, d, ring, limits)
     assert not run.interrupted and run.n_chunks < lap.n_chunks  # stopped at the finish
@@ -278,7 +278,7 @@ def test_plot_title_says_why_a_lap_is_invalid(ring):
 
     car = presets.default_car()
     d = driver.make_driver(car)
-    res = simulate.simulate_lap(car, d, ring)
+    res = engine.simulate_lap(car, d, ring)
     # the same lap marked off track at 123.4 m (the figure reads only the summary)
     s = jax.tree_util.tree_map(np.asarray, res.summary)
     s = type(s)(**{**vars(s), "off_track": np.bool_(True), "off_track_s": np.float64(123.4)})

@@ -172,7 +172,11 @@ def test_speed_profile_on_circle_is_lateral_limit():
     trk = circle_track(100.0)
     limits = sp.SpeedProfileParams(a_lat_max=8.0)
     v = sp.speed_profile(trk, limits)
-    np.testing.assert_allclose(v, math.sqrt(8.0 * 100.0), rtol=1e-3)
+    # the passes' smooth minimum settles EPS_V^2 / (4 eps) below the cap, where eps = ds a / v
+    # is the braking pass's gain per sample: finer samples sit a little lower (measured
+    # 0.96e-3 at ds = 1.0 m, 1.01e-3 at the 0.935 m of this track's size bucket, 1.03e-3 at
+    # the finest bucket spacing 0.90 m)
+    np.testing.assert_allclose(v, math.sqrt(8.0 * 100.0), rtol=1.1e-3)
 
 
 def test_speed_profile_respects_limits_on_real_track():

@@ -120,9 +120,20 @@ def main(argv=None) -> int:
     """Run the command line; returns the exit status."""
     # the XLA flags (an entry point may set them, the library never does); they only take
     # effect if no JAX computation has run yet in this process
+    import os
+
     from diffveh.numerics import xla
 
+    parser = build_parser()  # parsing runs no JAX computation
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:  # --help (0) or a usage error (2, already one line)
+        return int(exit_.code or 0)
     xla.configure()
+    if argv is None and getattr(args, "batched", False):
+        # a batch of laps from the command line itself: one host device per core (in-process
+        # callers keep their environment)
+        xla.host_devices(os.cpu_count() or 1)
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -130,11 +141,6 @@ def main(argv=None) -> int:
     xla.enable_cache()
     from diffveh.cli.interrupt import watchdog
 
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exit_:  # --help (0) or a usage error (2, already one line)
-        return int(exit_.code or 0)
     with watchdog():
         try:
             return int(args.func(args) or 0)

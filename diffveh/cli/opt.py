@@ -179,7 +179,7 @@ def register(subparsers) -> None:
     p.add_argument("--plot", metavar="FILE", help="lap time / peak offset figure (.png/.pdf/.svg)")
     add_run_size_args(p)
     add_limit_args(p)
-    p.set_defaults(func=run_sweep)
+    p.set_defaults(func=run_sweep, batched=True)
 
     p = subparsers.add_parser(
         "optimise",

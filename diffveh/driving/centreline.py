@@ -296,15 +296,21 @@ def process(
         jnp.asarray(w_right, dtype=xy.dtype),
         jnp.asarray(w_left, dtype=xy.dtype),
         m=m,
+        # the filter's grid follows ds_m itself, not the bucket: the smoothed curve (and the
+        # aliasing of the polygon's corners into it) is independent of the size bucket
+        m_filter=max(round(length / config.ds_m), 8),
         oversample=config.oversample,
         wavelength=float(config.smoothing_wavelength_m),
         correct_widths=bool(correct_widths),
     )
 
 
-@functools.partial(jax.jit, static_argnames=("m", "oversample", "wavelength", "correct_widths"))
-def _process(xy, w_right, w_left, *, m, oversample, wavelength, correct_widths):
-    """Jitted core of :func:`process` for ``m`` output samples (compiled once per shape)."""
+@functools.partial(
+    jax.jit, static_argnames=("m", "m_filter", "oversample", "wavelength", "correct_widths")
+)
+def _process(xy, w_right, w_left, *, m, m_filter, oversample, wavelength, correct_widths):
+    """Jitted core of :func:`process` for ``m`` output samples, filtered on a grid of
+    ``m_filter * oversample`` points (compiled once per shape)."""
     origin = jnp.mean(xy, axis=0)  # conditioning: process coordinates about the centroid
     pts = xy - origin
     closed = jnp.concatenate([pts, pts[:1]], axis=0)
@@ -314,7 +320,7 @@ def _process(xy, w_right, w_left, *, m, oversample, wavelength, correct_widths):
 
     # 2. uniform resampling in the raw chord length sigma (linear along the polygon),
     # oversampled so that the polygon's corners do not alias into the pass band
-    mf = m * oversample
+    mf = m_filter * oversample
     sigma = jnp.arange(mf) * (period / mf)
     xr = jnp.interp(sigma, s_raw, closed[:, 0])
     yr = jnp.interp(sigma, s_raw, closed[:, 1])

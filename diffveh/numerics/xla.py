@@ -39,6 +39,29 @@ def configure(environ: MutableMapping[str, str] | None = None) -> str:
     return env["XLA_FLAGS"]
 
 
+#: The XLA option that gives the CPU backend several host devices.
+DEVICES_OPTION = "--xla_force_host_platform_device_count"
+
+
+def host_devices(n: int, environ: MutableMapping[str, str] | None = None) -> str:
+    """Ask for ``n`` host (CPU) devices in ``XLA_FLAGS`` unless it already names a count;
+    returns the resulting value. The command line's batched commands (``sweep``) take one
+    device per core, so the batch is split over the cores (docs/performance.md); a single
+    lap is faster on one device, so the other commands do not.
+
+    Example:
+        >>> host_devices(2, {})
+        '--xla_force_host_platform_device_count=2'
+        >>> host_devices(2, {"XLA_FLAGS": "--xla_force_host_platform_device_count=4"})
+        '--xla_force_host_platform_device_count=4'
+    """
+    env = os.environ if environ is None else environ
+    current = env.get("XLA_FLAGS", "")
+    if DEVICES_OPTION not in current:
+        env["XLA_FLAGS"] = f"{current} {DEVICES_OPTION}={max(1, int(n))}".strip()
+    return env["XLA_FLAGS"]
+
+
 #: Values of ``DIFFVEH_CACHE_DIR`` that turn the persistent compilation cache off.
 CACHE_OFF = ("", "0", "off", "none", "no", "false")
 

@@ -40,7 +40,7 @@ from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track, interpolate
 from diffveh.model import envelope, equilibrium, pedals, vehicle
-from diffveh.model.vehicle import LoadGuess, VehicleParams
+from diffveh.model.vehicle import LoadGuess
 from diffveh.numerics import integrate, loop
 from diffveh.sim import frenet, metrics
 from diffveh.sim.frenet import LapState, initial_state
@@ -65,7 +65,6 @@ __all__ = [
     "lap_function",
     "n_steps_for",
     "reference_speed",
-    "simulate_lap",
     "start_lap",
     "step",
 ]
@@ -432,7 +431,7 @@ def advance_lap(
 
     Steps past the finish or past ``n_steps`` repeat the last record (``active`` False), so
     :func:`start_lap`, then :func:`advance_lap` until ``carry.done``, then
-    :func:`finish_lap` gives the lap of :func:`simulate_lap` in pieces (the command line
+    :func:`finish_lap` gives the lap of :func:`lap` in pieces (the command line
     runs it so, to show progress and to stop on Ctrl-C: :mod:`diffveh.sim.chunked`).
     """
     chunk = _interval(vehicle_params, driver, track, ctx, config, n_steps)
@@ -470,20 +469,6 @@ def lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int) 
         lambda h, f: jnp.where(reached.reshape((-1,) + (1,) * (h.ndim - 1)), h, f), hist, frozen
     )
     return LapResult(history=hist, summary=summary)
-
-
-def simulate_lap(
-    vehicle_params: VehicleParams,
-    driver: drv.DriverParams,
-    track: Track,
-    limits: sp.SpeedProfileParams | None = None,
-    config: SimConfig | None = None,
-) -> LapResult:
-    """One lap on the lap engine: :func:`diffveh.sim.engine.simulate_lap` (compiled once per
-    shape; tracks of similar length share the program)."""
-    from diffveh.sim import engine  # the engine builds on this module
-
-    return engine.simulate_lap(vehicle_params, driver, track, limits, config)
 
 
 def lap_function(track: Track, config: SimConfig, n_steps: int):
