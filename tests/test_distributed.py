@@ -77,7 +77,9 @@ def test_two_processes_give_the_rows_of_one(tmp_path):
     port = _free_port()
     py = sys.executable
     plot = str(tmp_path / "sweep.png")  # both ask for it; only process 0 may write it
-    reference = ([py, "-m", "diffveh.cli", "sweep", *SWEEP], _env())
+    # one process on one device (the sweep command would otherwise take one per core)
+    one_device = {**_env(), "XLA_FLAGS": f"{xla.FLAG} --xla_force_host_platform_device_count=1"}
+    reference = ([py, "-m", "diffveh.cli", "sweep", *SWEEP], one_device)
     # process 0 takes its settings from flags, process 1 from the environment
     p0 = (
         [

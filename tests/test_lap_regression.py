@@ -2,9 +2,10 @@
 
 Reference: 10 cold passes of the normal-load / jacking fixed point at every evaluation (the
 thesis's form, ``SimConfig(jacking_passes=None)``) and the scan over the whole step budget.
-Fast: the defaults (2 passes warm-started from the previous step) and, for batches, the early
-exit (a while_loop that ends at the finish). Thesis course and Monza, default car and
-driver, Euler at 2 ms, float64 here and float32 in a child process (x64 is process-wide).
+Fast: the defaults (2 passes warm-started from the previous step) on the lap engine, and the
+pure lap's early exit (a while_loop that ends at the finish, what a forward-mode gradient
+runs). Thesis course and Monza, default car and driver, Euler at 2 ms, float64 here and
+float32 in a child process (x64 is process-wide).
 """
 
 import json
@@ -35,10 +36,15 @@ configs = {
     "early_exit": dataclasses.replace(base, early_exit=True),
 }
 out = {}
+lim = sp.SpeedProfileParams()
 for name in ("windsor_f463", "Monza"):
     trk, _ = diffveh.load_track(name)
     for key, cfg in configs.items():
-        r = diffveh.simulate_lap(car, drv, trk, sp.SpeedProfileParams(), cfg)
+        if key == "early_exit":  # the pure lap (one program), its while_loop to the finish
+            n = simulate.n_steps_for(trk, cfg, lim, drv.aggression)
+            r = jax.jit(lambda c, d, t, l: simulate.lap(c, d, t, l, cfg, n))(car, drv, trk, lim)
+        else:  # the lap engine (the library's and the command line's lap)
+            r = diffveh.simulate_lap(car, drv, trk, lim, cfg)
         out[f"{name}/{key}"] = [float(r.lap_time), float(r.rms_offset), bool(r.completed)]
 print(json.dumps(out))
 """

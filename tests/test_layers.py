@@ -16,7 +16,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ("numerics", "model", "driving", "sim", "io", "plot", "optimise", "cli")
 #: Root modules outside the layers: the public API (re-exports) and an entry-point alias.
-ROOT_MODULES = {"diffveh", "diffveh.distributed"}
+ROOT_MODULES = {"diffveh"}
 
 
 def _module_name(path: Path) -> str:

@@ -12,7 +12,7 @@ import diffveh
 from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
 from diffveh.io import track_io
-from diffveh.sim import engine
+from diffveh.sim import engine, simulate
 
 FAST = diffveh.SimConfig(dt=2e-3, method="euler", record_every=10)
 
@@ -248,12 +248,16 @@ def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
     assert np.max(np.abs(np.asarray(r1.history.fz) - np.asarray(r10.history.fz))) > 1.0
 
 
-def test_early_exit_and_full_scan_give_the_same_lap(car, stadium):
-    """The while_loop that ends at the finish and the scan over the whole step budget (the
-    reverse-mode path) give the same histories and summary, record for record."""
+def test_pure_lap_with_early_exit_equals_the_engine_lap(car, stadium):
+    """The pure lap (diffveh.sim.simulate.lap: one traced program, here its while_loop that
+    ends at the finish) and the engine's chunked lap give the same histories and summary,
+    record for record."""
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
     d = diffveh.make_driver(car)
-    fast = diffveh.simulate_lap(car, d, stadium, limits, dataclasses.replace(FAST, early_exit=True))
+    cfg = dataclasses.replace(FAST, early_exit=True)
+    n = diffveh.n_steps_for(stadium, cfg, limits)
+    pure = jax.jit(lambda c, dd, t, lim: simulate.lap(c, dd, t, lim, cfg, n))
+    fast = pure(car, d, stadium, limits)
     full = diffveh.simulate_lap(car, d, stadium, limits, FAST)
     assert bool(fast.completed)
     for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(full), strict=True):

@@ -291,10 +291,18 @@ def process(
     m = sample_count(length, config.ds_m) if n_samples is None else int(n_samples)
     if m < 8:
         raise ValueError(f"n_samples: expected at least 8 samples, got {m}")
+    # the point list padded to a size bucket by repeating its last point (zero-length
+    # segments change no arc length): files of similar point counts share one program
+    pad = sample_count(xy.shape[0], 1.0) - xy.shape[0]
+    w_right = jnp.asarray(w_right, dtype=xy.dtype)
+    w_left = jnp.asarray(w_left, dtype=xy.dtype)
+    xy, w_right, w_left = (
+        jnp.concatenate([a, jnp.repeat(a[-1:], pad, axis=0)]) for a in (xy, w_right, w_left)
+    )
     return _process(
         xy,
-        jnp.asarray(w_right, dtype=xy.dtype),
-        jnp.asarray(w_left, dtype=xy.dtype),
+        w_right,
+        w_left,
         m=m,
         # the filter's grid follows ds_m itself, not the bucket: the smoothed curve (and the
         # aliasing of the polygon's corners into it) is independent of the size bucket

@@ -86,8 +86,6 @@ class BrakeStopResult:
         module docstring runs it)."""
         return summary_dict(self, "brake", include_history)
 
-    to_json_dict = summary
-
 
 def brake_stop(
     params: VehicleParams,

@@ -82,8 +82,6 @@ class SineSteerResult:
         (the module docstring runs it)."""
         return summary_dict(self, "sine-steer", include_history)
 
-    to_json_dict = summary
-
 
 def _sine_fit(t, x, omega):
     """Least-squares ``x ~ a sin(w t) + b cos(w t) + c``: amplitude, phase [rad], RMS residual.

@@ -90,8 +90,6 @@ class StepSteerResult:
         (the module docstring runs it)."""
         return summary_dict(self, "step-steer", include_history)
 
-    to_json_dict = summary
-
 
 def default_steer(params: VehicleParams, speed_mps: float, ay_mps2: float = 4.0) -> float:
     """Road-wheel angle [rad] that gives ``ay_mps2`` of steady lateral acceleration at
