@@ -81,6 +81,7 @@ def pytest_collection_modifyitems(config, items):
 #: same rigs in the fast tier.
 SLOW_DOCTESTS = {
     "diffveh.sim.steady_state",
+    "diffveh.sim.steady_state.constant_radius_test",
     "diffveh.sim.steady_state.hold_circle",
     "diffveh.sim.steady_state.hold_steer",
     "diffveh.sim.step_steer",

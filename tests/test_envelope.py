@@ -206,7 +206,7 @@ def test_qss_lap_time_gradient_in_aggression_matches_central_differences(env, wi
     assert g < 0
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_envelope_under_vmap_equals_one_car_at_a_time():
     cars = [balance.with_roll_front_share(presets.default_car(), s) for s in (0.35, 0.7)]
     stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *cars)

@@ -62,13 +62,17 @@ class Setup:
         self._base = {}
         self._c0 = {}
 
+    def jacobian(self, trk, mode):
+        """The ``"reverse"`` or ``"forward"`` Jacobian at x0 on ``trk`` (once per track)."""
+        key = (id(trk), mode)
+        if key not in self._base:
+            fn = self.rev if mode == "reverse" else self.fwd
+            self._base[key] = np.asarray(fn(jnp.asarray(self.x0), trk))
+        return self._base[key]
+
     def base_jacobians(self, trk):
         """(reverse, forward) Jacobians at x0 on ``trk`` (computed once per track)."""
-        key = id(trk)
-        if key not in self._base:
-            x = jnp.asarray(self.x0)
-            self._base[key] = (np.asarray(self.rev(x, trk)), np.asarray(self.fwd(x, trk)))
-        return self._base[key]
+        return self.jacobian(trk, "reverse"), self.jacobian(trk, "forward")
 
     def fd(self, x, trk, i, h, dt):
         """Count-aware central difference of the cost vector along parameter i."""
@@ -90,10 +94,10 @@ class Setup:
         return (cp - cm) / (2 * h), "central (both sides changed step)"
 
 
-def check_fd(setup, trk, rel_h, costs, tol=0.02):
-    """Compare the reverse Jacobian with finite differences; returns the worst errors."""
+def check_fd(setup, trk, rel_h, costs, tol=0.02, mode="reverse"):
+    """Compare the ``mode`` Jacobian with finite differences; returns the worst errors."""
     x = setup.x0
-    jac = setup.base_jacobians(trk)[0]
+    jac = setup.jacobian(trk, mode)
     width = np.asarray(setup.problem.space.hi) - np.asarray(setup.problem.space.lo)
     worst = {}
     rel_h = np.broadcast_to(np.asarray(rel_h, dtype=float), width.shape)
@@ -152,6 +156,7 @@ def test_reverse_mode_equals_forward_mode(setup, tracks):
         assert np.all(scale > 0)
 
 
+@pytest.mark.slow
 def test_gradients_match_central_differences_on_track(setup, tracks):
     """Lap time, RMS and peak offset on the 4 m wide stadium (all seven parameters)."""
     worst = check_fd(setup, tracks[0], 1e-5, costs=(0, 1, 2))
@@ -194,8 +199,9 @@ def thesis(car):
 
 
 @pytest.mark.slow
-def test_thesis_course_gradients_reverse_forward_and_fd(thesis):
-    """Whole thesis-course lap (2.5 km): reverse == forward, and central differences.
+def test_thesis_course_forward_gradients_match_central_differences(thesis):
+    """Whole thesis-course lap (2.5 km): the forward-mode Jacobian (what the optimiser uses)
+    against central differences.
 
     On the full lap the costs have a fine ripple: the local slope w.r.t. the speed-profile
     limits varies by up to ~10 % over parameter changes of 1e-6 of the box (the sharp smooth
@@ -205,12 +211,18 @@ def test_thesis_course_gradients_reverse_forward_and_fd(thesis):
     d lap_time / d roll_front_share is only -0.0035 s).
     """
     setup, trk = thesis
+    rel_h = [1e-6, 1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7]
+    check_fd(setup, trk, rel_h, costs=(0, 1, 2), mode="forward")
+
+
+@pytest.mark.release
+def test_thesis_course_reverse_mode_equals_forward_mode(thesis):
+    """Whole thesis-course lap: reverse mode (a checkpoint per step) == forward mode."""
+    setup, trk = thesis
     rev, fwd = setup.base_jacobians(trk)
     # measured: 1.4e-5 at most (the two compiled programs round differently and the long
     # closed-loop lap amplifies it; on the 300 m stadium they agree to 1e-14)
     np.testing.assert_allclose(rev, fwd, rtol=1e-4, atol=1e-9 * np.max(np.abs(fwd)))
-    rel_h = [1e-6, 1e-6, 1e-6, 1e-6, 1e-7, 1e-7, 1e-7]
-    check_fd(setup, trk, rel_h, costs=(0, 1, 2))
 
 
 @pytest.mark.slow

@@ -63,6 +63,7 @@ def lever_turns(car):
     return list(cars), cars, np.asarray(steer), np.asarray(out.ay)
 
 
+@pytest.mark.slow
 def test_every_lever_towards_understeer_needs_more_steer(lever_turns):
     names, cars, steer, ay = lever_turns
     np.testing.assert_allclose(ay, 4.0, rtol=0.02)

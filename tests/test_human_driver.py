@@ -121,7 +121,7 @@ def test_a_new_delay_does_not_recompile(car, stadium):
     assert f._cache_size() == 1
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_population_study_runs_and_humans_cost_more(stadium):
     """The setup-per-driver study at its smallest (two profiles, one step each) on the
     stadium: every profile finds a valid optimum, the brute-force grid and the cross costs are

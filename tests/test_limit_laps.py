@@ -80,6 +80,7 @@ def test_sweep_on_the_envelope_gives_each_setup_its_own_target(car):
         )
 
 
+@pytest.mark.release
 def test_optimise_on_the_envelope_moves_the_target_with_the_setup(tmp_path, capsys, car):
     out = tmp_path / "opt"
     code = cli.main(

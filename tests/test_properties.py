@@ -69,8 +69,21 @@ settings.register_profile(
 settings.register_profile(
     "dev", max_examples=1000, deadline=None, derandomize=False, suppress_health_check=_HEALTH
 )
+settings.register_profile("fast", parent=settings.get_profile("ci"), max_examples=25)
+
+
+def _default_profile() -> str:
+    """The test tier's profile (conftest.py): ``fast`` (25 examples per test) for a plain
+    ``pytest``, ``ci`` (100, derandomized) in CI, ``dev`` (1000, random) in the release tier."""
+    slow = os.environ.get("DIFFVEH_SLOW", "").strip().lower()
+    if slow == "all":
+        return "dev"
+    ci = os.environ.get("CI", "").lower() in {"1", "true", "yes"}
+    return "ci" if ci or slow not in {"", "0"} else "fast"
+
+
 #: The profile of these tests (applied per test, so other test files keep their own settings).
-PROFILE = settings.get_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+PROFILE = settings.get_profile(os.environ.get("HYPOTHESIS_PROFILE") or _default_profile())
 
 ERROR_PREFIX = "diffveh: error: "
 #: Warnings that Python's default filters do not print.
@@ -1050,6 +1063,10 @@ REGRESSIONS = {
     ),
     "sweep-range-overflow": Case(
         ("sweep", "--track", MISSING_TRACK, "--param=roll_front_share=1e308:-1e308:3", "--json"),
+    ),
+    "lap-dt-smallest-normal": Case(  # the step count overflowed (found by the fast profile)
+        ("lap", "--track", f"{DIR}/ring.csv", "--dt=2.2250738585072014e-308", "--dry-run"),
+        (("ring.csv", Ring()),),
     ),
     "track-coordinate-1e300": Case(
         ("lap", "--track", f"{DIR}/track.csv", "--dry-run", "--json"),

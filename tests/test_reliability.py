@@ -176,6 +176,7 @@ def test_lap_interrupted_writes_a_partial_result_marked_interrupted(
     assert (out / "lap.csv").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_sweep_interrupted_prints_partial_rows(ring_csv, monkeypatch, capsys):
     _interrupt_after(monkeypatch, 1)
     rc = main(["sweep", "--track", ring_csv, "--param", "roll_front_share=0.4,0.6", "--json"])

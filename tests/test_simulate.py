@@ -207,6 +207,7 @@ def test_thesis_course_completed_and_dt_converged(car):
     assert float(r2.lap_time) >= t_profile
 
 
+@pytest.mark.slow
 def test_vmap_over_driver_skill(car, stadium):
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
     skills = jnp.array([1.0, 1.5])
@@ -219,6 +220,7 @@ def test_vmap_over_driver_skill(car, stadium):
 
 
 @pytest.mark.parametrize("passes, cold", [(2, False)], ids=["2 warm passes (default)"])
+@pytest.mark.slow
 def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
     """The normal-load fixed point with the default 2 passes warm-started from the previous
     step against the thesis's 10 cold passes (docs/physics.md sec. 4): the same lap within 1 ms,

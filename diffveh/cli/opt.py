@@ -64,10 +64,16 @@ def limits_from_args(args):
     return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
 
 
+#: [s] The shortest ``--dt`` accepted: 0.1 us (a lap would be ~1e9 steps, which the size
+#: check refuses without --force; below it the step count overflows).
+MIN_DT_S = 1e-7
+
+
 def check_time_step(dt: float) -> None:
-    """``--dt`` of ``lap`` and ``sweep``: a step in (0, 0.01] s (``ValueError``)."""
-    if not (dt > 0 and dt <= 0.01):
-        raise ValueError(f"--dt {dt}: expected a time step in (0, 0.01] s")
+    """``--dt`` of ``lap`` and ``sweep``: a step in [:data:`MIN_DT_S`, 0.01] s
+    (``ValueError``)."""
+    if not (dt >= MIN_DT_S and dt <= 0.01):
+        raise ValueError(f"--dt {dt}: expected a time step in [{MIN_DT_S:g}, 0.01] s")
 
 
 def add_driver_args(p, defaults: bool = True) -> None:
