@@ -181,6 +181,12 @@ def register(subparsers) -> None:
         "--dt", type=float, default=integrate.DEFAULT_DT, help="[s] time step (default 0.002)"
     )
     p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
+    p.add_argument(
+        "--dtype",
+        default="float32",
+        choices=["float32", "float64"],
+        help="arithmetic of the batch (default float32: the same laps within 1 ms and 1 mm)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per lap")
     p.add_argument("--plot", metavar="FILE", help="lap time / peak offset figure (.png/.pdf/.svg)")
     add_run_size_args(p)
@@ -286,19 +292,32 @@ def run_sweep(args) -> int:
         from diffveh.cli.progress import print_plan
 
         return print_plan(args, raw, track, est)
-    rows = batch.sweep(
-        track,
-        car,
-        grid,
-        skills,
-        limits,
-        config,
-        driver=base_driver,
-        track_name=raw.name,
-        vehicle_name=str(args.vehicle),
-        progress=True,
-        envelope_config=EnvelopeConfig() if on_envelope else None,
-    )
+    import jax
+
+    # the batch in float32 unless asked for float64 (the same lap within 1 ms and 1 mm on
+    # the thesis course, docs/performance.md; a batch is faster in float32)
+    single = args.dtype == "float32"
+    with jax.enable_x64(not single):
+        if single:
+            track, car, base_driver, limits = jax.tree_util.tree_map(
+                lambda a: jax.numpy.asarray(a, jax.numpy.float32),
+                (track, car, base_driver, limits),
+            )
+        rows = batch.sweep(
+            track,
+            car,
+            grid,
+            skills,
+            limits,
+            config,
+            driver=base_driver,
+            track_name=raw.name,
+            vehicle_name=str(args.vehicle),
+            progress=True,
+            envelope_config=EnvelopeConfig() if on_envelope else None,
+        )
+    for r in rows:
+        r["dtype"] = args.dtype
     names = list(grid)
     plot_file = None
     if args.plot and rows[0]["status"] != "interrupted":

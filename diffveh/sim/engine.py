@@ -258,6 +258,13 @@ def run_batch(
     n_records = n_steps // config.record_every
     n_chunks = math.ceil(n_records / k)
     args = (cars, drivers, _as_arrays(track), limits)
+    if mesh is not None and not mesh.is_multi_process:
+        # placed once, as the programs expect them (else every chunk would copy them)
+        from jax.sharding import NamedSharding, PartitionSpec
+
+        rep = NamedSharding(mesh, PartitionSpec())
+        split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
+        args = jax.device_put(args, (split, split, rep, split))
     kw = {"batched": True, "mesh": mesh}
     start = compiled("start", config, n_steps, k, args, **kw)
     ctx, carry = start.out_info

@@ -80,7 +80,8 @@ RETIRE_EXCESS_M = metrics.RETIRE_EXCESS_M
 
 @dataclasses.dataclass(frozen=True)
 class SimConfig:
-    """Static settings of a lap (hashable; one compilation per (track length, config)).
+    """Static settings of a lap (hashable; with the step budget and the track's size bucket they
+    fix the compiled program, :mod:`diffveh.sim.engine`).
 
     Attributes:
         dt: [s] time step.
@@ -96,14 +97,14 @@ class SimConfig:
             tyres' utilisation, has no step at a shift.
         checkpoint: ``jax.checkpoint`` each step, so reverse-mode gradients store one carry
             per step and recompute the step (no effect on forward runs).
-        early_exit: end the time loop when every lap of a ``vmap``-ed batch is done, a
-            ``while_loop`` over blocks of :data:`BLOCK_RECORDS` records (the batch path,
-            :data:`diffveh.sim.batch.SWEEP_CONFIG`); forward mode (``jvp``) goes through it,
+        early_exit: the pure lap (:func:`lap`, what ``jit``/``grad``/``jacfwd`` take) ends its
+            time loop when every lap of a ``vmap``-ed batch is done, a ``while_loop`` over
+            blocks of :data:`BLOCK_RECORDS` records; forward mode (``jvp``) goes through it,
             reverse mode does not. Default False: a ``scan`` over the step budget whose
             steps after the finish are skipped by a ``lax.cond``, which works with every
-            transformation and costs a single lap (or a ``jacfwd``, whose tangents share
-            the primal's branch) next to nothing; under ``vmap`` over parameters the
-            ``cond`` becomes a select and the batch runs its whole budget.
+            transformation. The lap engine (:mod:`diffveh.sim.engine`: ``simulate_lap``, the
+            command line, every batch) stops at the finish whatever this says: its host loop
+            ends after the chunk in which the last lap finished.
         jacking_passes: passes of the normal-load / jacking / compliance-steer fixed point
             per model evaluation, warm-started from the previous step's solution; None: the
             cold start of ``VehicleConfig.n_jacking_iter`` passes (10) at every
