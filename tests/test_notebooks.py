@@ -14,7 +14,8 @@ with its outputs on a code host (notebooks/README.md).
 * One slow test per notebook converts its ``.py`` in memory (jupytext) and executes it with
   nbclient in the quick mode (``DIFFVEH_NB_QUICK=1``), failing on any cell error; the committed
   files are not touched. Each takes up to a few minutes; they are skipped locally unless
-  ``DIFFVEH_SLOW=1`` and run in CI (``CI=true``).
+  ``DIFFVEH_SLOW=1`` and run in CI (``CI=true``). The same with the full settings
+  (``DIFFVEH_NB_QUICK=0``) is in the release tier (``DIFFVEH_SLOW=all``).
 
 The kernel is this interpreter: a ``python3`` kernel spec pointing at ``sys.executable`` is
 written to a temporary ``JUPYTER_PATH`` (searched before the user's and the system's kernel
@@ -199,10 +200,16 @@ def this_interpreter_kernel(tmp_path, monkeypatch):
     return "python3"
 
 
-@pytest.mark.slow
+@pytest.mark.parametrize(
+    "quick",
+    [
+        pytest.param("1", id="quick", marks=pytest.mark.slow),  # the ci tier
+        pytest.param("0", id="full", marks=pytest.mark.release),  # the release tier
+    ],
+)
 @pytest.mark.parametrize("stem", STEMS)
-def test_notebook_executes(stem, this_interpreter_kernel, monkeypatch):
-    monkeypatch.setenv("DIFFVEH_NB_QUICK", "1")
+def test_notebook_executes(stem, quick, this_interpreter_kernel, monkeypatch):
+    monkeypatch.setenv("DIFFVEH_NB_QUICK", quick)
     nb = _script(stem)
     # an extra last cell reports which interpreter the kernel ran
     nb.cells.append(nbformat.v4.new_code_cell("import sys\n\nprint(sys.executable)"))
@@ -215,7 +222,7 @@ def test_notebook_executes(stem, this_interpreter_kernel, monkeypatch):
     client.execute()  # raises CellExecutionError on the first failing cell
     _check_executed(stem, nb)
     code = _code(nb)
-    # the kernel was this interpreter, and the notebook chose its quick settings
-    assert _text(code[0].outputs).strip() == "quick settings"
+    # the kernel was this interpreter, and the notebook chose the settings asked for
+    assert _text(code[0].outputs).strip() == ("quick settings" if quick == "1" else "full settings")
     ran = _text(code[-1].outputs).strip()
     assert Path(ran) == Path(sys.executable), ran
