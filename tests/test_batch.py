@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import diffveh
-from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
 from diffveh.model import balance
 from diffveh.plot import sweep as plot_sweep
@@ -16,21 +15,9 @@ CFG = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=26.0)
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 
 
-def _stadium(straight=60.0, radius=30.0, width=4.0):
-    """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    xy = centreline.stadium_points(straight, radius)
-    n = len(xy)
-    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
-
-
 @pytest.fixture(scope="module")
 def car():
     return diffveh.get_preset("default")
-
-
-@pytest.fixture(scope="module")
-def stadium():
-    return _stadium()
 
 
 # ------------------------------------------------------------------------------ parsing

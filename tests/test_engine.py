@@ -15,15 +15,9 @@ from diffveh.model import balance
 from diffveh.sim import batch, engine, simulate
 
 
-def _stadium(straight, radius=30.0, width=4.0):
-    xy = centreline.stadium_points(straight, radius)
-    n = len(xy)
-    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
-
-
 @pytest.fixture(scope="module")
-def car():
-    return diffveh.get_preset("default")
+def car(default_car):
+    return default_car
 
 
 def test_nearby_lengths_share_a_size_bucket_and_far_ones_do_not():
@@ -35,10 +29,10 @@ def test_nearby_lengths_share_a_size_bucket_and_far_ones_do_not():
         assert 0.88 <= length / m <= 1.0  # never coarser than asked, at most 12 % finer
 
 
-def test_library_chunked_cli_and_batch_laps_are_one_computation(car, tmp_path):
+def test_library_chunked_cli_and_batch_laps_are_one_computation(car, tmp_path, stadium):
     """Bit-identical lap time from simulate_lap, a ChunkedLap, the command line and a batch
     member (the same compiled pieces), and the command line compiles nothing new."""
-    trk = _stadium(60.0)
+    trk = stadium
     d = diffveh.make_driver(car)
     cfg = simulate.SimConfig()  # the command line's settings (Euler at 2 ms, 2 warm passes)
     lib = diffveh.simulate_lap(car, d, trk, None, cfg)
@@ -81,10 +75,10 @@ def test_library_chunked_cli_and_batch_laps_are_one_computation(car, tmp_path):
     assert float(res.summary.lap_time[1]) != t_lib
 
 
-def test_a_second_track_of_nearby_length_does_not_recompile(car):
+def test_a_second_track_of_nearby_length_does_not_recompile(car, make_stadium):
     cfg = simulate.SimConfig(record_every=50)
     d = diffveh.make_driver(car)
-    a, b = _stadium(60.0), _stadium(66.0)  # 309 m and 321 m
+    a, b = make_stadium(60.0), make_stadium(66.0)  # 309 m and 321 m
     assert a.n_points == b.n_points
     ra = diffveh.simulate_lap(car, d, a, None, cfg)
     count = engine.compilation_count()
@@ -95,12 +89,12 @@ def test_a_second_track_of_nearby_length_does_not_recompile(car):
     assert float(rb.history.s[rb.history.active].max()) > float(a.length)
 
 
-def test_simulate_lap_inside_a_transformation_runs_the_pure_lap(car):
+def test_simulate_lap_inside_a_transformation_runs_the_pure_lap(car, stadium):
     """Under jit/grad simulate_lap cannot run a host loop: it runs the pure lap, whose lap
     time is the engine's to rounding."""
     import jax
 
-    trk = _stadium(60.0)
+    trk = stadium
     d = diffveh.make_driver(car)
     cfg = simulate.SimConfig(record_every=50)
     eng = float(diffveh.simulate_lap(car, d, trk, None, cfg).summary.lap_time)

@@ -124,7 +124,7 @@ def test_braking_limit_at_low_speed_from_bias_and_load_transfer(car, env):
     assert float(env.max_brake[0, 0]) == pytest.approx(expected, rel=5e-3)
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_the_10dof_model_holds_a_circle_just_below_the_envelope_and_not_above(car, env):
     """Pure cornering on a flat road: the full model, held on R = 100 m at constant speed by
     the steady-state rig, keeps the circle at 97 % of the envelope's lateral limit and loses
@@ -219,7 +219,7 @@ def test_envelope_under_vmap_equals_one_car_at_a_time():
     assert abs(float(batch.max_lateral[0, 0] - batch.max_lateral[1, 0])) > 0.1
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_cached_envelope_is_per_car(car):
     a = envelope.cached_envelope(car, SMALL)
     assert envelope.cached_envelope(car, SMALL) is a
@@ -234,7 +234,7 @@ def test_envelope_config_rejects_bad_settings():
         envelope.EnvelopeConfig(v_min=10.0, v_max=5.0)
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_load_split_is_at_least_the_open_differential(car, env):
     by_load = envelope.cached_envelope(car, envelope.EnvelopeConfig(wheel_split="load"))
     assert np.all(np.asarray(by_load.max_drive) >= np.asarray(env.max_drive) - 1e-6)

@@ -23,20 +23,12 @@ import numpy as np
 import pytest
 
 import diffveh
-from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import NAMES, current_values
 
 COSTS = ("lap_time", "rms_offset", "peak_offset", "track_limits")
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
-
-
-def _stadium(straight=60.0, radius=30.0, width=4.0):
-    """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    xy = centreline.stadium_points(straight, radius)
-    n = len(xy)
-    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 def cost_vector(problem, x, car, driver, limits, track=None):
@@ -120,8 +112,8 @@ def car():
 
 
 @pytest.fixture(scope="module")
-def tracks():
-    wide = _stadium(width=4.0)
+def tracks(stadium):
+    wide = stadium
     # half width 8 cm: the car crosses the edges, the track-limit penalty is active
     narrow = dataclasses.replace(
         wide, w_left=jnp.full_like(wide.w_left, 0.08), w_right=jnp.full_like(wide.w_right, 0.08)
@@ -163,11 +155,13 @@ def test_gradients_match_central_differences_on_track(setup, tracks):
     assert max(worst.values()) < 0.02
 
 
+@pytest.mark.slow
 def test_track_limit_penalty_gradient_matches_central_differences(setup, tracks):
     """All four costs on the 8 cm track, where the car leaves the track and the penalty acts."""
     check_fd(setup, tracks[1], 1e-5, costs=(0, 1, 2, 3))
 
 
+@pytest.mark.slow
 def test_gradients_finite_over_the_box(setup, tracks):
     """Cost and forward-mode gradient finite at the box corners (2 % inside) and at random
     points; reverse mode equal to forward mode at an on-track point.

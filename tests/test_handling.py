@@ -268,7 +268,7 @@ def test_sweep_grid_accepts_the_levers_and_rejects_values_out_of_range(car):
         batch.check_grid({"weight_front_share": [0.9]}, car)
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_car_held_at_5_mps_on_a_straight_is_steady(car):
     """Low speed, where the instantaneous slips used to chatter: with the PI speed hold the
     state after 25 s and after 26 s agree (no limit cycle) with either integrator."""

@@ -27,13 +27,6 @@ def car():
     return diffveh.get_preset("understeer")
 
 
-@pytest.fixture(scope="module")
-def stadium():
-    xy = centreline.stadium_points(60.0, 30.0)
-    n = len(xy)
-    return centreline.process(xy, np.full(n, 4.0), np.full(n, 4.0), correct_widths=False)
-
-
 @pytest.mark.slow
 def test_delay_gradient_matches_central_differences(car, stadium):
     """d(cost)/d(reaction delay) and d/d(steer lag) by forward and reverse mode against

@@ -58,6 +58,7 @@ def test_lap_command_drives_on_the_envelope(capsys, car, env):
     assert qss < out["lap_time_s"] < 1.03 * qss and not out["off_track"]
 
 
+@pytest.mark.release
 def test_sweep_on_the_envelope_gives_each_setup_its_own_target(car):
     track, _ = diffveh.load_track("windsor_f463")
     rows = batch.sweep(

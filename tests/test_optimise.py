@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import diffveh
-from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
 from diffveh.model import balance
 from optimise import results as rio
@@ -21,13 +20,6 @@ from optimise.problem import GRAD_CONFIG
 from optimise.run import SetupOptimiser
 
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
-
-
-def _stadium(straight=60.0, radius=30.0, width=4.0):
-    """Two straights joined by half circles, ~2 m spacing, counter-clockwise (~310 m)."""
-    xy = centreline.stadium_points(straight, radius)
-    n = len(xy)
-    return centreline.process(xy, np.full(n, width), np.full(n, width), correct_widths=False)
 
 
 @pytest.fixture(scope="module")
@@ -304,12 +296,12 @@ def test_optimiser_state_json_round_trip(car):
         adam.state_from_json(old)
 
 
-def test_problem_steps_at_the_slowest_limits_of_the_box(car):
+def test_problem_steps_at_the_slowest_limits_of_the_box(car, make_stadium):
     import dataclasses
 
     from optimise.problem import LapProblem
 
-    trk = _stadium(straight=10.0, radius=100.0)  # mostly corner: its time is the grip's
+    trk = make_stadium(straight=10.0, radius=100.0)  # mostly corner: its time is the grip's
     prob = LapProblem.create(trk, car, LIMITS, ["xi", "a_lat_max"])
     slow = dataclasses.replace(LIMITS, a_lat_max=prob.space.bounds_dict()["a_lat_max"][0])
     assert prob.n_steps == diffveh.n_steps_for(trk, GRAD_CONFIG, slow)
@@ -321,11 +313,11 @@ def test_problem_steps_at_the_slowest_limits_of_the_box(car):
 
 # ------------------------------------------------------------------------------ real laps
 @pytest.fixture(scope="module")
-def opt(car):
+def opt(car, stadium):
     cfg = GRAD_CONFIG.__class__(**{**GRAD_CONFIG.__dict__, "t_max": 30.0})
     return SetupOptimiser.create(
         "stadium",
-        track=_stadium(),
+        track=stadium,
         car=car,
         names=["roll_front_share", "a_lat_max"],
         limits=LIMITS,
@@ -551,8 +543,7 @@ def test_main_cli_exit_status_2_when_wired(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------ CLI end to end
-def _stadium_csv(path):
-    trk = _stadium()
+def _stadium_csv(path, trk):
     w = np.full(trk.n_points, 4.0)
     rows = np.stack([np.asarray(trk.x), np.asarray(trk.y), w, w], axis=1)
     np.savetxt(path, rows, delimiter=",", header="x_m,y_m,w_tr_right_m,w_tr_left_m", fmt="%.6f")
@@ -560,8 +551,8 @@ def _stadium_csv(path):
 
 
 @pytest.mark.slow
-def test_cli_sweep_and_optimise_end_to_end(tmp_path, capsys):
-    csv = _stadium_csv(tmp_path / "stadium.csv")
+def test_cli_sweep_and_optimise_end_to_end(tmp_path, capsys, stadium):
+    csv = _stadium_csv(tmp_path / "stadium.csv", stadium)
     args = _parser().parse_args(
         [
             "sweep",

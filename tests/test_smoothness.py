@@ -154,8 +154,9 @@ def test_gradients_finite_everywhere(ptp):
             w,
         )
 
+    grad_at = jax.jit(jax.grad(at, argnums=(0, 1)))  # one program for every speed
     for w in (*xs[1:], 3000 * RPM, 6600 * RPM):
-        gs, gt = jax.grad(at, argnums=(0, 1))(ptp.engine_speeds, ptp.engine_torques, w)
+        gs, gt = grad_at(ptp.engine_speeds, ptp.engine_torques, w)
         assert np.all(np.isfinite(np.asarray(gs))) and np.all(np.isfinite(np.asarray(gt)))
     # at a knot the torque depends on that map value only, with weight 1
     gt = jax.grad(at, argnums=1)(ptp.engine_speeds, ptp.engine_torques, xs[8])

@@ -123,7 +123,7 @@ def test_presets_show_understeer_and_oversteer_on_the_circle():
     assert np.min(os_["curve"]["steer_deg"]) < 0.0  # counter-steer before the spin
 
 
-@pytest.mark.slow
+@pytest.mark.release
 def test_cheap_integrator_gives_the_same_handling_figures():
     """Heun at 1 ms vs RK4 at 1 ms on the full default run: quasi-static figures agree."""
     p = presets.default_car()

@@ -137,8 +137,10 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    # compiled programs kept between runs (DIFFVEH_CACHE_DIR=off turns it off)
-    xla.enable_cache()
+    if argv is None:
+        # the command line itself: compiled programs kept between runs (DIFFVEH_CACHE_DIR=off
+        # turns it off); in-process callers keep their own JAX settings
+        xla.enable_cache()
     from diffveh.cli.interrupt import watchdog
 
     with watchdog():
