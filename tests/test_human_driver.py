@@ -108,10 +108,17 @@ def test_a_quarter_second_delay_worsens_tracking_on_the_thesis_course(car):
 
 def test_a_new_delay_does_not_recompile(car, stadium):
     cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=30.0)
-    f = jax.jit(diffveh.lap_function(stadium, cfg, diffveh.n_steps_for(stadium, cfg)))
+    lap = diffveh.lap_function(stadium, cfg, diffveh.n_steps_for(stadium, cfg))
+    traces = []  # one entry per trace: a new program would need a new trace
+
+    def counted(*args):
+        traces.append(1)
+        return lap(*args)
+
+    f = jax.jit(counted)
     for tau in (0.0, 0.1, 0.27):
         jax.block_until_ready(f(car, diffveh.make_driver(car, reaction_delay_s=tau), LIMITS))
-    assert f._cache_size() == 1
+    assert len(traces) == 1
 
 
 @pytest.mark.release

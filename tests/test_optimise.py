@@ -221,9 +221,16 @@ def test_lr_schedule_half_cosine_from_lr_to_lr_final():
 
 def test_learning_rate_in_the_state_sets_the_step_without_recompiling(car):
     space = S.Space.create(["xi", "omega"], car)
-    adam = Adam(_bumpy, space, lr=0.1)
+    traces = []  # one entry per trace of the loss: a new program would need a new trace
+
+    def loss(x):
+        traces.append(1)
+        return _bumpy(x)
+
+    adam = Adam(loss, space, lr=0.1)
     state = adam.init([1.0, 2.0])
     big = adam.step(adam.set_lr(state, 0.3), ())[0]
+    n_traced = len(traces)
     small = adam.step(adam.set_lr(state, 0.03), ())[0]
     dz_big = np.asarray(big.z) - np.asarray(state.z)
     dz_small = np.asarray(small.z) - np.asarray(state.z)
@@ -233,7 +240,7 @@ def test_learning_rate_in_the_state_sets_the_step_without_recompiling(car):
     sched = lr_schedule(0.3, 0.03, steps=5)
     run = adam.run((), 5, state, tol=0.0, progress=False, lr_schedule=sched)
     assert [h["lr"] for h in run.history] == pytest.approx([float(sched(i)) for i in range(5)])
-    assert adam._update._cache_size() == 1
+    assert len(traces) == n_traced == 1
     with pytest.raises(ValueError, match="learning rate"):
         adam.set_lr(state, -1.0)
 

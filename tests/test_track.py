@@ -233,10 +233,16 @@ def test_profile_lap_time_gradient_matches_central_differences(field):
 
 def test_speed_profile_jits_once_per_track_and_vmaps():
     track, _ = diffveh.load_track("Norisring")
-    f = jax.jit(lambda p: sp.profile_lap_time(track, sp.speed_profile(track, p)))
+    traces = []  # one entry per trace: a new program would need a new trace
+
+    def lap_time(p):
+        traces.append(1)
+        return sp.profile_lap_time(track, sp.speed_profile(track, p))
+
+    f = jax.jit(lap_time)
     t1 = f(sp.SpeedProfileParams(a_lat_max=7.0))
     t2 = f(sp.SpeedProfileParams(a_lat_max=9.0))
-    assert f._cache_size() == 1
+    assert len(traces) == 1
     assert float(t2) < float(t1)
     batch = sp.SpeedProfileParams(
         a_lat_max=jnp.array([7.0, 9.0]),
