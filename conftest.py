@@ -58,6 +58,10 @@ def tier() -> str:
     return "fast"
 
 
+# the tier for the test files (tests/test_properties.py sizes its example counts by it)
+os.environ["DIFFVEH_TEST_TIER"] = tier()
+
+
 def pytest_report_header(config):
     return f"diffveh test tier: {tier()} (DIFFVEH_SLOW=1: ci, DIFFVEH_SLOW=all: release)"
 

@@ -73,13 +73,10 @@ settings.register_profile("fast", parent=settings.get_profile("ci"), max_example
 
 
 def _default_profile() -> str:
-    """The test tier's profile (conftest.py): ``fast`` (25 examples per test) for a plain
-    ``pytest``, ``ci`` (100, derandomized) in CI, ``dev`` (1000, random) in the release tier."""
-    slow = os.environ.get("DIFFVEH_SLOW", "").strip().lower()
-    if slow == "all":
-        return "dev"
-    ci = os.environ.get("CI", "").lower() in {"1", "true", "yes"}
-    return "ci" if ci or slow not in {"", "0"} else "fast"
+    """The test tier's profile (``DIFFVEH_TEST_TIER``, set by conftest.py): ``fast`` (25
+    examples per test) for a plain ``pytest``, ``ci`` (100, derandomized) in CI, ``dev``
+    (1000, random) in the release tier."""
+    return {"ci": "ci", "all": "dev"}.get(os.environ.get("DIFFVEH_TEST_TIER", ""), "fast")
 
 
 #: The profile of these tests (applied per test, so other test files keep their own settings).

@@ -130,17 +130,16 @@ def main(argv=None) -> int:
     except SystemExit as exit_:  # --help (0) or a usage error (2, already one line)
         return int(exit_.code or 0)
     xla.configure()
-    if argv is None and getattr(args, "batched", False):
-        # a batch of laps from the command line itself: one host device per core (in-process
-        # callers keep their environment)
-        xla.host_devices(os.cpu_count() or 1)
+    if argv is None:
+        # the command line itself (in-process callers keep their own environment and JAX
+        # settings): a batch of laps gets one host device per core, and compiled programs are
+        # kept between runs (DIFFVEH_CACHE_DIR=off turns that off)
+        if getattr(args, "batched", False):
+            xla.host_devices(os.cpu_count() or 1)
+        xla.enable_cache()
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    if argv is None:
-        # the command line itself: compiled programs kept between runs (DIFFVEH_CACHE_DIR=off
-        # turns it off); in-process callers keep their own JAX settings
-        xla.enable_cache()
     from diffveh.cli.interrupt import watchdog
 
     with watchdog():

@@ -133,6 +133,7 @@ def cmd_lap(args) -> int:
 
     from diffveh.cli.opt import limits_from_args
     from diffveh.cli.progress import Phases, check_budget, print_plan, steps_bar
+    from diffveh.driving import speed_profile as sp
     from diffveh.io import output, report
     from diffveh.sim import chunked, engine, metrics, simulate
 
@@ -156,7 +157,6 @@ def cmd_lap(args) -> int:
         phases.start(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)")
         limits = envelope.cached_envelope(car)
     n_steps = simulate.n_steps_for(track, cfg, limits, drv.aggression)
-    t_profile = float(simulate.reference_lap_time(track, limits, drv.aggression))
     phases.start(
         f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of {args.dt * 1e3:g} ms "
         f"({args.method}, about {est['seconds']:.0f} s at most); compiling"
@@ -184,7 +184,8 @@ def cmd_lap(args) -> int:
         "speed_profile": "envelope" if on_envelope else "fixed limits",
         **({"aggression": float(drv.aggression)} if on_envelope else {}),
         **report.lap_summary(res),
-        "profile_lap_time_s": round(t_profile, 4),
+        # the reference profile the lap drove (computed by the lap's start)
+        "profile_lap_time_s": round(float(sp.profile_lap_time(track, run.context.v_ref)), 4),
         "dt_s": args.dt,
         "method": args.method,
         "steps_run": run.steps_run,

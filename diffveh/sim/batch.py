@@ -273,7 +273,7 @@ def batched_laps(
             clock["t1"] = time.perf_counter()
             note(f"compiled in {clock['compile_s']:.1f} s; running {b} laps")
 
-        run, ctx = engine.run_batch(
+        run = engine.run_batch(
             cars,
             drivers,
             track,
@@ -284,7 +284,7 @@ def batched_laps(
             on_chunk=lambda n: bar.update(min(n, n_steps - bar.n)),
             on_compiled=compiled,
         )
-        t_prof = jax.device_get(devices.gather(_profile_lap_times(track, ctx)))
+        t_prof = jax.device_get(devices.gather(_profile_lap_times(track, run.context)))
         extra = {
             "roll_front_share": np.asarray(jax.device_get(devices.gather(share))),
             "profile_lap_time": np.asarray(t_prof),

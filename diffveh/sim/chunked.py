@@ -88,12 +88,15 @@ class ChunkedRun:
         interrupted: stopped by Ctrl-C (``KeyboardInterrupt``) before every lap was done.
         n_chunks: chunks run.
         steps_run: integrator steps run per lap (``n_chunks * chunk_records * record_every``).
+        context: the lap's :class:`~diffveh.sim.simulate.LapContext` (the reference speeds
+            and the driver's internal model; device arrays, batched for a batch).
     """
 
     result: LapResult
     interrupted: bool
     n_chunks: int
     steps_run: int
+    context: object = None
 
 
 def run_chunks(

@@ -43,6 +43,12 @@ def batch_mesh(devices=None) -> Mesh:
     return Mesh(np.array(devs), (BATCH_AXIS,))
 
 
+def shardings(mesh: Mesh) -> tuple[NamedSharding, NamedSharding]:
+    """``(replicated, split)``: every device holds the whole array, or its slice of the
+    leading batch axis."""
+    return NamedSharding(mesh, PartitionSpec()), NamedSharding(mesh, PartitionSpec(BATCH_AXIS))
+
+
 def put_batched(mesh: Mesh, *arrays):
     """Host arrays (or pytrees of them) -> arrays split along their leading axis over ``mesh``.
 
@@ -103,8 +109,7 @@ def sharded(f, n_shared: int, mesh: Mesh | None = None):
     """
     mesh = batch_mesh() if mesh is None else mesh
     n_dev = mesh.devices.size
-    replicated = NamedSharding(mesh, PartitionSpec())
-    split = NamedSharding(mesh, PartitionSpec(BATCH_AXIS))
+    replicated, split = shardings(mesh)
 
     @functools.cache
     def compiled(n_batched):

@@ -57,7 +57,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffveh.driving import speed_profile as sp
-from diffveh.sim import chunked, simulate
+from diffveh.sim import chunked, devices, simulate
 from diffveh.sim.chunked import ChunkedRun
 from diffveh.sim.lap_result import LapResult
 
@@ -132,12 +132,7 @@ def compiled(
         return prog
     fn = _pieces(config, int(n_steps), int(k), batched)[piece]
     if mesh is not None:
-        from jax.sharding import NamedSharding, PartitionSpec
-
-        from diffveh.sim import devices
-
-        rep = NamedSharding(mesh, PartitionSpec())
-        split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
+        rep, split = devices.shardings(mesh)
         ins = {
             "start": (split, split, rep, split),
             "advance": (split, split, rep, split, split),
@@ -158,7 +153,8 @@ def compilation_count() -> int:
 
 
 class ChunkedLap:
-    """One lap's compiled pieces, to run in chunks (:func:`~diffveh.sim.chunked.run_chunks`).
+    """One lap's (or a batch's) compiled pieces, to run in chunks
+    (:func:`~diffveh.sim.chunked.run_chunks`).
 
     Compiling (or fetching the programs compiled before for these shapes) happens in the
     constructor, so a caller can time it apart from the run; :meth:`run` never recompiles
@@ -166,11 +162,14 @@ class ChunkedLap:
 
     Args:
         vehicle_params, driver, track, limits: as for :func:`simulate_lap` (their shapes fix
-            the program).
+            the program); with ``batched``, the car, driver and limits carry a leading batch
+            axis and the track is shared.
         config: the lap settings.
         n_steps: the static step budget (:func:`~diffveh.sim.simulate.n_steps_for`).
         records_per_chunk: recording intervals per chunk (default
-            :func:`~diffveh.sim.chunked.chunk_records`).
+            :func:`~diffveh.sim.chunked.chunk_records` for the batch size).
+        batched: run the ``vmap`` of the pieces.
+        mesh: (batched only) the device mesh the batch axis is sharded over.
     """
 
     def __init__(
@@ -182,44 +181,61 @@ class ChunkedLap:
         config: simulate.SimConfig,
         n_steps: int,
         records_per_chunk: int | None = None,
+        *,
+        batched: bool = False,
+        mesh=None,
     ):
         self.config, self.n_steps = config, int(n_steps)
+        self.batched = batched
+        size = int(jax.tree_util.tree_leaves(vehicle_params)[0].shape[0]) if batched else 1
         self.n_records = self.n_steps // config.record_every
         self.records_per_chunk = (
-            chunked.chunk_records(config, self.n_steps)
+            chunked.chunk_records(config, self.n_steps, size)
             if records_per_chunk is None
             else int(records_per_chunk)
         )
         self.n_chunks = math.ceil(self.n_records / self.records_per_chunk)
-        args = _as_arrays((vehicle_params, driver, track, limits))
+        self._place = lambda args: args
+        if mesh is not None and not mesh.is_multi_process:
+            # placed once, as the programs expect them (else every chunk would copy them)
+            rep, split = devices.shardings(mesh)
+            self._place = lambda args: jax.device_put(args, (split, split, rep, split))
+        args = self._arguments(vehicle_params, driver, track, limits)
         cfg, n, k = config, self.n_steps, self.records_per_chunk
-        self._start = compiled("start", cfg, n, k, args)
+        kw = {"batched": batched, "mesh": mesh}
+        self._start = compiled("start", cfg, n, k, args, **kw)
         ctx, carry = self._start.out_info
-        self._advance = compiled("advance", cfg, n, k, (*args[:3], ctx, carry))
-        self._finish = compiled("finish", cfg, n, k, (carry,))
+        self._advance = compiled("advance", cfg, n, k, (*args[:3], ctx, carry), **kw)
+        self._finish = compiled("finish", cfg, n, k, (carry,), **kw)
+
+    def _arguments(self, vehicle_params, driver, track, limits):
+        return self._place(_as_arrays((vehicle_params, driver, track, limits)))
 
     def run(
         self, vehicle_params, driver, track, limits, on_chunk: Callable | None = None
     ) -> ChunkedRun:
-        """Run the lap; ``on_chunk(k, carry)`` after each chunk (e.g. a progress bar)."""
-        car, drv, trk, lim = _as_arrays((vehicle_params, driver, track, limits))
+        """Run the lap(s); ``on_chunk(k, carry)`` after each chunk (e.g. a progress bar)."""
+        car, drv, trk, lim = self._arguments(vehicle_params, driver, track, limits)
         ctx, carry = self._start(car, drv, trk, lim)
         carry, recs, interrupted = chunked.run_chunks(
             # the carry is not donated: after an interrupt the last complete one is read
             lambda c: self._advance(car, drv, trk, ctx, c),
             carry,
             self.n_chunks,
-            done=lambda c: bool(c.done),
+            # every process's laps (a multi-process mesh; as it is on one process)
+            done=lambda c: bool(np.all(devices.gather(c.done))),
             on_chunk=on_chunk,
+            fetch=lambda r: jax.device_get(devices.gather(r)),
         )
-        summary, frozen = jax.device_get(self._finish(carry))
-        hist = chunked.assemble(recs, frozen, self.n_records)
+        summary, frozen = jax.device_get(devices.gather(self._finish(carry)))
+        hist = chunked.assemble(recs, frozen, self.n_records, axis=1 if self.batched else 0)
         steps = len(recs) * self.records_per_chunk * self.config.record_every
         return ChunkedRun(
             result=LapResult(history=hist, summary=summary),
             interrupted=interrupted,
             n_chunks=len(recs),
             steps_run=min(steps, self.n_steps),
+            context=ctx,
         )
 
 
@@ -244,53 +260,20 @@ def run_batch(
     on_compiled: Callable | None = None,
 ):
     """A batch of laps on one track: ``cars``, ``drivers`` and ``limits`` carry a leading
-    batch axis (already padded to whole slices of ``mesh``'s devices and placed there by the
-    caller: :func:`diffveh.sim.batch.batched_laps`), the track is shared.
+    batch axis (already padded to whole slices of ``mesh``'s devices by the caller:
+    :func:`diffveh.sim.batch.batched_laps`), the track is shared. ``on_chunk(n)`` after each
+    chunk of ``n`` steps; ``on_compiled()`` once the programs are ready.
 
     Returns:
-        ``(ChunkedRun, ctx)``: the batched result (host arrays) and the batched
-        :class:`~diffveh.sim.simulate.LapContext` (the reference speeds).
+        The batched :class:`~diffveh.sim.chunked.ChunkedRun` (its ``context`` holds each
+        lap's reference speed).
     """
-    from diffveh.sim import devices
-
-    b = int(jax.tree_util.tree_leaves(cars)[0].shape[0])
-    k = chunked.chunk_records(config, n_steps, b)
-    n_records = n_steps // config.record_every
-    n_chunks = math.ceil(n_records / k)
-    args = (cars, drivers, _as_arrays(track), limits)
-    if mesh is not None and not mesh.is_multi_process:
-        # placed once, as the programs expect them (else every chunk would copy them)
-        from jax.sharding import NamedSharding, PartitionSpec
-
-        rep = NamedSharding(mesh, PartitionSpec())
-        split = NamedSharding(mesh, PartitionSpec(devices.BATCH_AXIS))
-        args = jax.device_put(args, (split, split, rep, split))
-    kw = {"batched": True, "mesh": mesh}
-    start = compiled("start", config, n_steps, k, args, **kw)
-    ctx, carry = start.out_info
-    advance = compiled("advance", config, n_steps, k, (*args[:3], ctx, carry), **kw)
-    finish = compiled("finish", config, n_steps, k, (carry,), **kw)
+    lap = ChunkedLap(cars, drivers, track, limits, config, n_steps, batched=True, mesh=mesh)
     if on_compiled is not None:
         on_compiled()
-    ctx, carry = start(*args)
-    carry, recs, interrupted = chunked.run_chunks(
-        lambda c: advance(*args[:3], ctx, c),
-        carry,
-        n_chunks,
-        done=lambda c: bool(np.all(devices.gather(c.done))),
-        on_chunk=None if on_chunk is None else (lambda i, c: on_chunk(k * config.record_every)),
-        fetch=lambda r: jax.device_get(devices.gather(r)),
-    )
-    summary, frozen = jax.device_get(devices.gather(finish(carry)))
-    hist = chunked.assemble(recs, frozen, n_records, axis=1)
-    steps = len(recs) * k * config.record_every
-    run = ChunkedRun(
-        result=LapResult(history=hist, summary=summary),
-        interrupted=interrupted,
-        n_chunks=len(recs),
-        steps_run=min(steps, n_steps),
-    )
-    return run, ctx
+    steps = lap.records_per_chunk * config.record_every
+    tick = None if on_chunk is None else (lambda i, c: on_chunk(steps))
+    return lap.run(cars, drivers, track, limits, on_chunk=tick)
 
 
 def _traced(tree) -> bool:
