@@ -192,10 +192,7 @@ def _spectral_filter(values, period, wavelength):
     m = values.shape[0]
     spec = jnp.fft.rfft(values)
     k = jnp.arange(spec.shape[0])
-    if wavelength > 0:
-        gain = jnp.exp(-((wavelength * k / period) ** 4))
-    else:
-        gain = jnp.ones(spec.shape[0])
+    gain = jnp.exp(-((wavelength * k / period) ** 4))  # exactly 1 for wavelength 0
     omega = 2.0 * jnp.pi * k / period
     # The Nyquist term of an even-length series has no consistent odd derivative: drop it.
     odd = jnp.where((m % 2 == 0) & (k == m // 2), 0.0, 1.0)
@@ -303,22 +300,18 @@ def process(
         xy,
         w_right,
         w_left,
+        jnp.asarray(config.smoothing_wavelength_m, dtype=xy.dtype),
+        jnp.asarray(1.0 if correct_widths else 0.0, dtype=xy.dtype),
         m=m,
-        # the filter's grid follows ds_m itself, not the bucket: the smoothed curve (and the
-        # aliasing of the polygon's corners into it) is independent of the size bucket
-        m_filter=max(round(length / config.ds_m), 8),
         oversample=config.oversample,
-        wavelength=float(config.smoothing_wavelength_m),
-        correct_widths=bool(correct_widths),
     )
 
 
-@functools.partial(
-    jax.jit, static_argnames=("m", "m_filter", "oversample", "wavelength", "correct_widths")
-)
-def _process(xy, w_right, w_left, *, m, m_filter, oversample, wavelength, correct_widths):
+@functools.partial(jax.jit, static_argnames=("m", "oversample"))
+def _process(xy, w_right, w_left, wavelength, correct_widths, *, m, oversample):
     """Jitted core of :func:`process` for ``m`` output samples, filtered on a grid of
-    ``m_filter * oversample`` points (compiled once per shape)."""
+    ``m * oversample`` points: compiled once per (point-list bucket, sample bucket), the
+    smoothing wavelength [m] and the width correction (1 or 0) are traced."""
     origin = jnp.mean(xy, axis=0)  # conditioning: process coordinates about the centroid
     pts = xy - origin
     closed = jnp.concatenate([pts, pts[:1]], axis=0)
@@ -328,7 +321,7 @@ def _process(xy, w_right, w_left, *, m, m_filter, oversample, wavelength, correc
 
     # 2. uniform resampling in the raw chord length sigma (linear along the polygon),
     # oversampled so that the polygon's corners do not alias into the pass band
-    mf = m_filter * oversample
+    mf = m * oversample
     sigma = jnp.arange(mf) * (period / mf)
     xr = jnp.interp(sigma, s_raw, closed[:, 0])
     yr = jnp.interp(sigma, s_raw, closed[:, 1])
@@ -343,8 +336,7 @@ def _process(xy, w_right, w_left, *, m, m_filter, oversample, wavelength, correc
     heading = jnp.unwrap(safe_atan2(y1, x1))
     # normal shift of the raw points from the smoothed curve, to keep the edges in place
     shift = (-(xr - x0) * y1 + (yr - y0) * x1) / speed
-    if not correct_widths:
-        shift = jnp.zeros_like(shift)
+    shift = shift * correct_widths  # 0: the widths are a default, not measured
     wl_r = wl_r + shift
     wr_r = wr_r - shift
 

@@ -39,8 +39,9 @@ class TrackConfig:
         ds_m: () [m] target spacing of the resampled track.
         smoothing_wavelength_m: () [m] cut-off wavelength lambda_c of the spectral low-pass
             filter (see the module docstring); 0 disables smoothing.
-        oversample: () [-] the polygon is resampled ``oversample`` times finer than ``ds_m``
-            before filtering, so that its corners do not alias into the pass band.
+        oversample: () [-] the polygon is resampled ``oversample`` times finer than the
+            output spacing (``length / n``, at most ``ds_m``) before filtering, so that its
+            corners do not alias into the pass band.
         projection_iterations: () [-] Newton iterations of :func:`to_track`.
     """
 
