@@ -73,9 +73,11 @@ def test_bicycle_model_from_first_principles():
 
 def test_short_constant_radius_run_low_ay_figures():
     """Ramp up to 3.5 m/s^2 only (fast): the radius is held, the steer intercept is the
-    kinematic L/R, the roll gradient is the formula's, the gradient is the linear model's."""
+    kinematic L/R, the roll gradient is the formula's, the gradient is the linear model's.
+    Explicit Euler at 2 ms (the lap's scheme; the default RK4 at 1 ms runs in the ci tier's
+    full ramps; its figures here agree with Euler's to 0.05 %): the ramp is quasi-static."""
     p = presets.default_car()
-    cfg = steady_state.SteadyStateConfig(ay_end_mps2=3.5)
+    cfg = steady_state.SteadyStateConfig(ay_end_mps2=3.5, dt_s=2e-3, method="euler")
     run = steady_state.constant_radius_test(p, cfg)
     assert run.valid.all()  # nothing failed below the limit
     s = steady_state.summarise(p, run, cfg)

@@ -1,6 +1,7 @@
 """Tests of the Pacejka '89 tyre (diffveh.model.tire), docs/physics.md sec. 2."""
 
 import dataclasses
+import functools
 
 import jax
 import jax.numpy as jnp
@@ -266,21 +267,38 @@ KINKS = [
 ]
 
 
+def _combined_stacked(p, alpha, kappa, fz, gamma):
+    return jnp.stack(combined(p, alpha, kappa, fz, gamma))
+
+
+@jax.jit
+def _kink_derivatives(p, args):
+    """Value, jacfwd and jacrev in the slips, load and camber, jacrev in the coefficients and
+    the load derivative of the peak slips and forces: one program for every coefficient set
+    and point (the coefficients are traced), so the 24 cases below compile once."""
+    f = functools.partial(_combined_stacked, p)
+    return (
+        f(*args),
+        jax.jacfwd(f, argnums=(0, 1, 2, 3))(*args),
+        jax.jacrev(f, argnums=(0, 1, 2, 3))(*args),
+        jax.jacrev(lambda q: _combined_stacked(q, *args))(p),
+        [
+            jax.jacfwd(lambda fz, fn=fn: jnp.stack(fn(p, fz)))(args[2])
+            for fn in (peak_slips, peak_forces)
+        ],
+    )
+
+
 @pytest.mark.parametrize("name", ["S1", "S2", "S3", "S3b"])
 @pytest.mark.parametrize("point", KINKS)
 def test_finite_values_and_gradients_at_kinks(name, point):
     p = load_tire_set(name)
-    f = _stacked(p)
     args = tuple(jnp.asarray(x, dtype=float) for x in point)
-    assert bool(jnp.all(jnp.isfinite(f(*args))))
-    for jac in (jax.jacfwd, jax.jacrev):
-        j = jac(f, argnums=(0, 1, 2, 3))(*args)
-        assert all(bool(jnp.all(jnp.isfinite(x))) for x in j)
-    jp = jax.jacrev(lambda q: jnp.stack(combined(q, *args)))(p)
-    assert all(bool(jnp.all(jnp.isfinite(x))) for x in jax.tree.leaves(jp))
-    for fn in (peak_slips, peak_forces):
-        out = jax.jacfwd(lambda fz, fn=fn: jnp.stack(fn(p, fz)))(args[2])
-        assert bool(jnp.all(jnp.isfinite(out)))
+    value, *derivatives = _kink_derivatives(p, args)
+    assert bool(jnp.all(jnp.isfinite(value)))
+    for group in derivatives:
+        leaves = jax.tree.leaves(group)
+        assert leaves and all(bool(jnp.all(jnp.isfinite(x))) for x in leaves)
 
 
 def test_smooth_through_zero_camber(s1):

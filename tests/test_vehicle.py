@@ -174,7 +174,11 @@ def test_small_steer_yaw_rate_gain_matches_bicycle_model(car):
     speeds = jnp.array([10.0, 20.0, 30.0, 10.0, 20.0, 30.0])
     delta = 1e-3
     steers = jnp.array([delta] * 3 + [-delta] * 3)
-    run = jax.vmap(lambda u, d: steady_state.hold_steer(p, u, d, duration_s=6.0))
+    # Euler at 2 ms (the lap's scheme): a steady state is a root of the derivatives, the same
+    # for every consistent one-step scheme, so the integrator does not enter the gain
+    run = jax.vmap(
+        lambda u, d: steady_state.hold_steer(p, u, d, duration_s=6.0, dt_s=2e-3, method="euler")
+    )
     s = run(speeds, steers)
     psi_dot = (s.q * jnp.sin(s.phi) + s.r * jnp.cos(s.phi)) / jnp.cos(s.theta)
     gain = (psi_dot[:3] - psi_dot[3:]) / (2 * delta)
@@ -203,7 +207,13 @@ def steady_turns(car):
         balance.with_roll_front_share(car, 0.70),
     ]
     speeds = jnp.array([20.0, 20.0, 24.5, 24.5])
-    run = jax.vmap(lambda p, u: steady_state.hold_circle(p, 100.0, u, duration_s=12.0))
+    # Euler at 2 ms (the lap's scheme): the steady turn is a root of the derivatives, the same
+    # for every consistent one-step scheme (test_small_steer_yaw_rate_gain_...)
+    run = jax.vmap(
+        lambda p, u: steady_state.hold_circle(
+            p, 100.0, u, duration_s=12.0, dt_s=2e-3, method="euler"
+        )
+    )
     return cars, run(_stack(cars), speeds)
 
 
