@@ -22,6 +22,11 @@ def car():
     return diffveh.get_preset("understeer")
 
 
+#: [m] radius of the narrow test ring: 974 m round, the size bucket of the 977 m stadium
+#: below (1024 samples), so that its lap and the stadium's are one compiled program
+RING_RADIUS_M = 155.0
+
+
 def _ring(radius, width=4.0, n=None):
     n = n or int(2 * math.pi * radius / 2.0)
     xy = centreline.circle_points(radius, n)
@@ -102,7 +107,7 @@ def test_constant_radius_arc_tracked(car):
 
 
 def test_car_forced_off_track_is_flagged_and_finite(car):
-    narrow = _ring(40.0, width=0.3)
+    narrow = _ring(RING_RADIUS_M, width=0.3)
     blind = diffveh.make_driver(car, kp=0.0, omega=0.1, xi=0.2, skill=3.0)
     res = diffveh.simulate_lap(car, blind, narrow, sp.SpeedProfileParams(a_lat_max=6.0), FAST)
     assert bool(res.off_track)

@@ -124,7 +124,8 @@ def test_positive_steer_turns_left_and_rolls_to_the_outside(car):
     u0 = 15.0
     drive = jnp.array([0.0, 0.0, 60.0, 60.0])  # roughly holds the speed
     controls = V.Controls.straight(steer, drive_torque=drive)
-    s, _hist = _simulate(car, equilibrium.static_state(car, u0), controls, 1e-3, 3000)
+    # 3 s in 2000 steps (1.5 ms): the step count of the pitch test below, one program
+    s, _hist = _simulate(car, equilibrium.static_state(car, u0), controls, 1.5e-3, 2000)
     assert float(s.r) > 0.1  # yaw rate positive: counter-clockwise seen from above
     assert float(s.psi) > 0.3  # heading has turned left
     assert float(s.y) > 5.0  # and the car has moved to the left
@@ -135,7 +136,7 @@ def test_positive_steer_turns_left_and_rolls_to_the_outside(car):
     assert float(out.ay) > 0  # acceleration towards the centre (left)
     # Negative steer mirrors everything (up to S1's small ply steer).
     s_neg, _ = _simulate(
-        car, equilibrium.static_state(car, u0), V.Controls.straight(-steer, drive), 1e-3, 3000
+        car, equilibrium.static_state(car, u0), V.Controls.straight(-steer, drive), 1.5e-3, 2000
     )
     assert float(s_neg.r) == pytest.approx(-float(s.r), rel=5e-3)
     assert float(s_neg.phi) == pytest.approx(-float(s.phi), rel=5e-3)
@@ -144,9 +145,9 @@ def test_positive_steer_turns_left_and_rolls_to_the_outside(car):
 def test_nose_dips_under_braking_and_lifts_under_drive(car):
     s0 = equilibrium.static_state(car, 20.0)
     brake = V.Controls.straight(0.0, brake_torque=jnp.array([900.0, 900.0, 270.0, 270.0]))
-    s_b, _hist_b = _simulate(car, s0, brake, 1e-3, 1000)
+    s_b, _hist_b = _simulate(car, s0, brake, 5e-4, 2000)  # 1 s
     drive = V.Controls.straight(0.0, drive_torque=jnp.array([0.0, 0.0, 900.0, 900.0]))
-    s_d, _hist_d = _simulate(car, s0, drive, 1e-3, 1000)
+    s_d, _hist_d = _simulate(car, s0, drive, 5e-4, 2000)
     # ISO pitch is positive nose down.
     assert float(s_b.theta) > 0.003
     assert float(s_d.theta) < -0.003

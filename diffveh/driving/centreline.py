@@ -288,9 +288,10 @@ def process(
     m = sample_count(length, config.ds_m) if n_samples is None else int(n_samples)
     if m < 8:
         raise ValueError(f"n_samples: expected at least 8 samples, got {m}")
-    # the point list padded to a size bucket by repeating its last point (zero-length
-    # segments change no arc length): files of similar point counts share one program
-    pad = sample_count(xy.shape[0], 1.0) - xy.shape[0]
+    # the point list padded by repeating its last point (zero-length segments change no arc
+    # length) to a size bucket, and to at least the sample count: a file with fewer points
+    # than samples (the usual case) shares the program of its sample bucket
+    pad = max(sample_count(xy.shape[0], 1.0), m) - xy.shape[0]
     w_right = jnp.asarray(w_right, dtype=xy.dtype)
     w_left = jnp.asarray(w_left, dtype=xy.dtype)
     xy, w_right, w_left = (
