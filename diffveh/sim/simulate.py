@@ -18,7 +18,8 @@ crossing interpolated within its step, which is a differentiable function of the
 Failures are data (docs/physics.md section 9): leaving the track (|offset| beyond the half
 width), spinning (|heading error| > 90 deg), and a non-finite state are flagged with the time
 and distance they first happened; a non-finite state freezes the run at its last finite state
-so a batch goes on, and so does a car :data:`RETIRE_EXCESS_M` beyond a track edge. What a
+so a batch goes on, and a step that would end :data:`RETIRE_EXCESS_M` beyond a track edge
+retires the lap at that step's start (the last state near the track). What a
 lap returns is a :class:`~diffveh.sim.lap_result.LapResult`.
 
 Why this module is longer than 400 lines: the lap's static settings (:class:`SimConfig`), its
@@ -327,15 +328,22 @@ def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c
         vehicle_params, driver, model, track, v_ref, st, c.memory, c.guess, config
     )
     finite = _all_finite(nxt)
-    # a non-finite step freezes the lap at its last finite state (so a batch goes on)
-    nxt, memory = jax.tree_util.tree_map(
-        lambda a, b: jnp.where(finite, a, b), (nxt, memory), (st, c.memory)
-    )
-    guess = jax.tree_util.tree_map(
-        lambda a, b: jnp.where(finite, a, b), vehicle.load_guess(out), c.guess
-    )
     tp = interpolate(track, st.s)
     excess = jnp.maximum(st.n - tp.w_left, -st.n - tp.w_right)
+    # a step that ends RETIRE_EXCESS_M beyond an edge retires the lap at its start state,
+    # the last one near the track (a car that diverges can land kilometres away in a step)
+    tp_next = interpolate(track, jnp.where(finite, nxt.s, st.s))
+    excess_next = jnp.maximum(nxt.n - tp_next.w_left, -nxt.n - tp_next.w_right)
+    retire = finite & (excess_next > RETIRE_EXCESS_M)
+    excess = jnp.where(retire, jnp.maximum(excess, RETIRE_EXCESS_M), excess)
+    # a non-finite or retiring step freezes the lap at its start state (so a batch goes on)
+    keep = finite & ~retire
+    nxt, memory = jax.tree_util.tree_map(
+        lambda a, b: jnp.where(keep, a, b), (nxt, memory), (st, c.memory)
+    )
+    guess = jax.tree_util.tree_map(
+        lambda a, b: jnp.where(keep, a, b), vehicle.load_guess(out), c.guess
+    )
     length = track.length
     crossed = (nxt.s >= length) & (st.s < length) & finite
     frac = (length - st.s) / jnp.where(crossed, nxt.s - st.s, 1.0)
@@ -361,7 +369,7 @@ def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c
         memory=memory,
         guess=guess,
         i=c.i + 1,
-        done=c.done | crossed | ~finite | (excess > RETIRE_EXCESS_M),
+        done=c.done | crossed | ~finite | retire | (excess > RETIRE_EXCESS_M),
         metrics=m,
         last=rec,
     )
