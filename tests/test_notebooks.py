@@ -1,19 +1,21 @@
 """The notebooks in ``notebooks/``: jupytext percent scripts, paired with their executed copies.
 
 Each notebook is written as ``notebooks/NN_name.py`` (jupytext percent format, the source) and
-committed beside it as ``NN_name.ipynb``, executed with the quick settings, so that it reads
-with its outputs on a code host (notebooks/README.md).
+committed beside it as ``NN_name.ipynb``, executed with the full settings
+(``python scripts/execute_notebooks.py``), so that it reads with the real answer on a code
+host (notebooks/README.md).
 
 * Fast checks of the committed files: every notebook has both files; the ``.ipynb`` holds the
   same cells as its ``.py`` (paired and not stale: ``jupytext --sync``); it was executed top to
-  bottom with the quick settings, carries no error output and embeds its figures, stays small
+  bottom with the full settings (a committed quick run fails), carries no error output and
+  embeds its figures, stays small
   enough to read on a code host, and ends with its summary rendered from the results (a
   "What the numbers say" section whose text is a code cell's Markdown output). The quick switch
   ``DIFFVEH_NB_QUICK`` of the first code cell selects the full settings with ``0`` and rejects
   anything but ``0`` and ``1``.
 * One slow test per notebook converts its ``.py`` in memory (jupytext) and executes it with
   nbclient in the quick mode (``DIFFVEH_NB_QUICK=1``), failing on any cell error; the committed
-  files are not touched. Each takes up to a few minutes; they are skipped locally unless
+  files are never rewritten. Each takes up to a few minutes; they are skipped locally unless
   ``DIFFVEH_SLOW=1`` and run in CI (``CI=true``). The same with the full settings
   (``DIFFVEH_NB_QUICK=0``) is in the release tier (``DIFFVEH_SLOW=all``).
 
@@ -129,7 +131,11 @@ def test_committed_notebook_carries_its_outputs(stem):
     counts = [c.execution_count for c in code]
     assert counts == list(range(1, len(code) + 1)), f"{stem}: not executed top to bottom"
     _check_executed(stem, nb)
-    assert _text(code[0].outputs).strip() == "quick settings", f"{stem}: not the quick settings"
+    # the committed outputs are the real answer, not the quick run CI executes
+    assert _text(code[0].outputs).strip() == "full settings", (
+        f"{stem}: the committed outputs came from the quick settings; run "
+        f"`python scripts/execute_notebooks.py {stem}`"
+    )
     assert nb.cells[0].cell_type == "markdown" and nb.cells[-1].cell_type == "markdown"
 
 

@@ -135,7 +135,7 @@ def test_gradients_finite_everywhere(ptp):
             [w_cut + s * pt.REV_LIMIT_BAND for s in (0.0, 0.5, 1.0)],
         ]
     )
-    g = jax.vmap(jax.grad(lambda w: pt.engine_torque(ptp, w)))(jnp.asarray(q))
+    g = jax.jit(jax.vmap(jax.grad(lambda w: pt.engine_torque(ptp, w))))(jnp.asarray(q))
     assert np.all(np.isfinite(np.asarray(g)))
 
     # in the map values and speeds too (plateau knots included), and vmappable over maps

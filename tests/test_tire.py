@@ -226,11 +226,15 @@ def test_utilisation_is_one_at_the_peak(s1):
 # --------------------------------------------------------------------------------------------
 
 
-def _stacked(p):
-    def f(alpha, kappa, fz, gamma):
-        return jnp.stack(combined(p, alpha, kappa, fz, gamma))
+@jax.jit
+def _combined_stacked(p, alpha, kappa, fz, gamma):
+    """``combined`` as one array, jitted with the coefficients traced: the derivative checks
+    below share its programs across coefficient sets and points."""
+    return jnp.stack(combined(p, alpha, kappa, fz, gamma))
 
-    return f
+
+def _stacked(p):
+    return functools.partial(_combined_stacked, p)
 
 
 @pytest.mark.parametrize("name", ["S1", "S3"])
@@ -248,7 +252,7 @@ def test_gradients_match_finite_differences(name, point):
     check_grads(_stacked(p), args, order=1, modes=("fwd", "rev"), eps=1e-6)
     # and with respect to the coefficients
     check_grads(
-        lambda q: jnp.stack(combined(q, *args)), (p,), order=1, modes=("fwd", "rev"), eps=1e-6
+        lambda q: _combined_stacked(q, *args), (p,), order=1, modes=("fwd", "rev"), eps=1e-6
     )
 
 
@@ -265,10 +269,6 @@ KINKS = [
     (0.0, 0.3, 4000.0, 0.0),
     (30.0 * DEG, 0.0, 1e-3, 0.0),  # nearly unloaded
 ]
-
-
-def _combined_stacked(p, alpha, kappa, fz, gamma):
-    return jnp.stack(combined(p, alpha, kappa, fz, gamma))
 
 
 @jax.jit
@@ -356,6 +356,13 @@ def test_slips_sign_conventions(s1):
     assert float(k) == pytest.approx(0.02, rel=1e-3)
 
 
+@jax.jit
+def _slips_and_forces(p, vx, vy, om, r):
+    """Slips and forces at 3 kN as one array (jitted once for the five states below)."""
+    a, k = slips(vx, vy, om, r)
+    return jnp.stack([a, k, *forces(p, a, k, 3000.0)])
+
+
 @pytest.mark.parametrize(
     "state", [(0.0, 0.0, 0.0), (0.0, 0.0, 30.0), (0.0, 0.7, 0.0), (-0.2, 0.0, 0.0), (5, 0, 0)]
 )
@@ -364,10 +371,7 @@ def test_slips_finite_at_zero_speed(s1, state):
     args = tuple(jnp.asarray(x, dtype=float) for x in (vx, vy, om, 0.3))
     a, k = slips(*args)
     assert bool(jnp.isfinite(a)) and bool(jnp.isfinite(k))
-
-    def f(vx, vy, om, r):
-        a, k = slips(vx, vy, om, r)
-        return jnp.stack([a, k, *forces(s1, a, k, 3000.0)])
+    f = functools.partial(_slips_and_forces, s1)
 
     for jac in (jax.jacfwd, jax.jacrev):
         j = jac(f, argnums=(0, 1, 2, 3))(*args)

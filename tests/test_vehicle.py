@@ -477,13 +477,15 @@ def test_jit_and_vmap_over_cars_match_a_loop(car, cornering_state):
         balance.with_roll_front_share(dataclasses.replace(car, mass=car.mass * 1.2), 0.7),
         V.replace_fields(car, h_rc_front=jnp.asarray(0.0), drag_area=jnp.asarray(0.0)),
     ]
-    loop = [_flat(V.derivatives(s, c, p)) for p in cars]
+    # the loop runs the jitted single-car program (compared with the eager call below)
+    single = jax.jit(V.derivatives, static_argnames="config")
+    loop = [_flat(single(s, c, p, config=V.VehicleConfig())) for p in cars]
     batched = jax.jit(jax.vmap(V.derivatives, in_axes=(None, None, 0)))(s, c, _stack(cars))
     for i, expected in enumerate(loop):
         got = _flat(jax.tree_util.tree_map(lambda x, i=i: x[i], batched))
         np.testing.assert_allclose(np.asarray(got), np.asarray(expected), rtol=1e-12, atol=1e-9)
-    jitted = jax.jit(V.derivatives, static_argnames="config")(s, c, car, config=V.VehicleConfig())
     eager = _flat(V.derivatives(s, c, car))
+    jitted = single(s, c, car, config=V.VehicleConfig())
     np.testing.assert_allclose(np.asarray(_flat(jitted)), np.asarray(eager), rtol=1e-12, atol=1e-12)
 
 
