@@ -252,7 +252,7 @@ class _Car:
         """Slip angles (n_alpha,) [rad] and the two axles' lateral forces (n_alpha, 2) [N]
         at one common slip angle per axle, from 0 to 1.5 times the largest peak slip."""
         tp = self.tyre
-        _, alpha_peak = tire.peak_slips(tp, fz)
+        alpha_peak = tire.peak_slip_angle(tp, fz)
         alphas = 1.5 * jnp.max(jnp.abs(alpha_peak)) * jnp.linspace(0.0, 1.0, n_alpha)
         # left turn, slip angle -alpha at every wheel: a left tyre gives Fy_L(-alpha), a right
         # one, the mirror image, Fy_R(-alpha) = -Fy_L(alpha) (diffveh.model.vehicle._tyre_forces)
@@ -332,14 +332,17 @@ def _limits_at(car: _Car, v, fractions, cfg: EnvelopeConfig):
         ay = f * ay_max
         hold = car.hold_force(v, ay, n, cfg.cornering_drag)
 
-        def drive_margin(x):
-            return car.margin(ay, x, car.drive_share, n, by_load)
+        def force_limit(sign, share):  # sign +1: drive force x, -1: braking force x > 0
+            return _bisect_root(
+                lambda x: car.margin(ay, sign * x, share, n, by_load), zero, x_hi, cfg.n_bisect
+            )
 
-        def brake_margin(x):  # x > 0: braking force magnitude
-            return car.margin(ay, -x, car.brake_share, n, by_load)
-
-        x_drive = _bisect_root(drive_margin, zero, x_hi, cfg.n_bisect)
-        x_brake = _bisect_root(brake_margin, zero, x_hi, cfg.n_bisect)
+        # the drive and the brake limit are one bisection vmapped over the direction (one
+        # copy of the margin in the program, not two: the envelope compiles in half the time)
+        signs = jnp.stack([zero + 1.0, zero - 1.0])
+        x_drive, x_brake = jax.vmap(force_limit)(
+            signs, jnp.stack([car.drive_share, car.brake_share])
+        )
         drive = jnp.minimum(
             (x_drive - hold) / car.m, (car.engine_force(v, cfg.gear) - hold) / car.m_eff
         )

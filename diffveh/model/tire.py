@@ -76,6 +76,8 @@ __all__ = [
     "forces",
     "longitudinal_stiffness",
     "peak_forces",
+    "peak_slip_angle",
+    "peak_slip_ratio",
     "peak_slips",
     "pure_lateral",
     "pure_longitudinal",
@@ -518,12 +520,34 @@ def peak_slips(p: TireParams, fz_n, camber_rad=0.0):
         >>> round(float(kp), 3), round(float(ap), 3)  # 9.1 % slip, 10.6 deg
         (0.091, 0.185)
     """
-    _, _, fz, gamma = _formula_units(0.0, 0.0, fz_n, camber_rad)
+    return peak_slip_ratio(p, fz_n), peak_slip_angle(p, fz_n, camber_rad)
+
+
+def peak_slip_ratio(p: TireParams, fz_n):
+    """Slip ratio [-] of the largest pure-slip Fx: the longitudinal half of :func:`peak_slips`.
+
+    Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
+        >>> round(float(peak_slip_ratio(load_tire_set("S1"), 4000.0)), 3)  # 9.1 % slip
+        0.091
+    """
+    _, _, fz, _ = _formula_units(0.0, 0.0, fz_n, 0.0)
     cx = _longitudinal_curve(p, fz)
+    return (_peak_bx(cx) / cx.b - cx.sh) / 100.0
+
+
+def peak_slip_angle(p: TireParams, fz_n, camber_rad=0.0):
+    """ISO slip angle [rad] of the most negative pure-slip Fy: the lateral half of
+    :func:`peak_slips`, for callers that need only it (it traces one Newton solve, not two).
+
+    Example:
+        >>> from diffveh.io.tire_sets import load_tire_set
+        >>> round(float(peak_slip_angle(load_tire_set("S1"), 4000.0)), 3)  # 10.6 deg
+        0.185
+    """
+    _, _, fz, gamma = _formula_units(0.0, 0.0, fz_n, camber_rad)
     cy = _lateral_curve(p, fz, gamma)
-    kappa_pct = _peak_bx(cx) / cx.b - cx.sh
-    alpha_deg = _peak_bx(cy) / cy.b - cy.sh
-    return kappa_pct / 100.0, jnp.deg2rad(alpha_deg)
+    return jnp.deg2rad(_peak_bx(cy) / cy.b - cy.sh)
 
 
 def cornering_stiffness(p: TireParams, fz_n, camber_rad=0.0):

@@ -46,7 +46,7 @@ def normalised_slip(vehicle_params: VehicleParams, car: VehicleState):
     """
     tp = wheel.axle_tire(vehicle_params.wheels)
     w = suspension.static_corner_loads(vehicle_params.mass, vehicle_params.a, vehicle_params.b)
-    kappa_p, _ = tire.peak_slips(tp, w)
+    kappa_p = tire.peak_slip_ratio(tp, w)
     return smooth_abs(car.slip_long / kappa_p, 1e-6)
 
 
