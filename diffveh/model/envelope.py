@@ -179,7 +179,7 @@ def _bisect_root(margin, lo, hi, n: int):
 
     a, b = jax.lax.fori_loop(0, n, body, (lo, hi))
     x0 = jax.lax.stop_gradient(0.5 * (a + b))
-    g0, slope = jax.value_and_grad(margin)(x0)
+    g0, slope = jax.jvp(margin, (x0,), (jnp.ones_like(x0),))  # forward mode: one input
     slope = jax.lax.stop_gradient(slope)
     bracketed = jax.lax.stop_gradient(margin(hi)) < 0.0
     # the Newton step only carries the derivative (g0 ~ 0); where the margin is not
@@ -333,15 +333,12 @@ def _limits_at(car: _Car, v, fractions, cfg: EnvelopeConfig):
         hold = car.hold_force(v, ay, n, cfg.cornering_drag)
 
         def force_limit(sign, share):  # sign +1: drive force x, -1: braking force x > 0
-            return _bisect_root(
-                lambda x: car.margin(ay, sign * x, share, n, by_load), zero, x_hi, cfg.n_bisect
-            )
+            margin = lambda x: car.margin(ay, sign * x, share, n, by_load)  # noqa: E731
+            return _bisect_root(margin, zero, x_hi, cfg.n_bisect)
 
-        # the drive and the brake limit are one bisection vmapped over the direction (one
-        # copy of the margin in the program, not two: the envelope compiles in half the time)
-        signs = jnp.stack([zero + 1.0, zero - 1.0])
+        # one bisection vmapped over the direction: one copy of the margin in the program
         x_drive, x_brake = jax.vmap(force_limit)(
-            signs, jnp.stack([car.drive_share, car.brake_share])
+            jnp.stack([zero + 1.0, zero - 1.0]), jnp.stack([car.drive_share, car.brake_share])
         )
         drive = jnp.minimum(
             (x_drive - hold) / car.m, (car.engine_force(v, cfg.gear) - hold) / car.m_eff
