@@ -35,6 +35,11 @@ def windsor():
     return diffveh.load_track("windsor_f463")[0]
 
 
+#: the tyre's peak forces, jitted once: the hand calculations below call it in 80-step
+#: bisections (eager dispatch of each call would cost seconds)
+_peak_forces = jax.jit(tire.peak_forces)
+
+
 def _resistance(car, v):
     r = car.resistance
     drag = 0.5 * float(r.air_density) * float(r.drag_area) * v * v
@@ -64,16 +69,17 @@ def test_lateral_limit_equals_the_hand_calculation_at_low_speed(car, env):
     track = np.array([s.track_front, s.track_rear])
     v = float(env.speeds[0])
 
+    static = np.array([car.mass * G * car.b, car.mass * G * car.a]) / length
+    alpha = np.asarray(tire.peak_slips(tp, jnp.asarray(np.repeat(static / 2, 2)))[1])[::2]
+
     def margin(ay, with_drag):
         y = car.mass * ay * np.array([car.b, car.a]) / length
-        static = np.array([car.mass * G * car.b, car.mass * G * car.a]) / length
-        alpha = np.asarray(tire.peak_slips(tp, jnp.asarray(np.repeat(static / 2, 2)))[1])[::2]
         x = _resistance(car, v) + (np.sum(y * np.tan(alpha)) if with_drag else 0.0)
         axle = static + np.array([-1.0, 1.0]) * car.h_cg * x / length
         moment = np.sum((car.h_cg - h_rc) * y)
         transfer = (share * moment + h_rc * y) / track
         fz = np.array([0.5 * axle - transfer, 0.5 * axle + transfer]).T.ravel()
-        fx_peak, fy_peak = (np.asarray(f) for f in tire.peak_forces(tp, jnp.asarray(fz)))
+        fx_peak, fy_peak = (np.asarray(f) for f in _peak_forces(tp, jnp.asarray(fz)))
         fx = np.array([0.0, 0.0, x, x]) * fz / np.repeat(axle, 2)  # rear drive, by load
         lateral = fy_peak * np.sqrt(np.clip(1.0 - (fx / fx_peak) ** 2, 0.0, None))
         capacity = np.array([lateral[0] + lateral[1], lateral[2] + lateral[3]])
@@ -94,7 +100,7 @@ def test_traction_limit_at_low_speed_is_the_driven_axles_grip(car, env):
 
     def spare(x):  # rear drive: each rear wheel carries x / 2 at its load
         fz_rear = (car.mass * G * car.a + car.h_cg * x) / (2.0 * length)
-        fx_peak = float(tire.peak_forces(tp, jnp.full(4, fz_rear))[0][2])
+        fx_peak = float(_peak_forces(tp, jnp.full(4, fz_rear))[0][2])
         return fx_peak - 0.5 * x
 
     x_grip = _bisect(spare, 0.0, 3.0 * float(car.mass) * G)
@@ -113,7 +119,7 @@ def test_braking_limit_at_low_speed_from_bias_and_load_transfer(car, env):
     def spare(x):
         fz_f = (car.mass * G * car.b + car.h_cg * x) / (2.0 * length)
         fz_r = (car.mass * G * car.a - car.h_cg * x) / (2.0 * length)
-        fx = np.asarray(tire.peak_forces(tp, jnp.asarray([fz_f, fz_f, fz_r, fz_r]))[0])
+        fx = np.asarray(_peak_forces(tp, jnp.asarray([fz_f, fz_f, fz_r, fz_r]))[0])
         return min(fx[0] - 0.5 * bias * x, fx[2] - 0.5 * (1.0 - bias) * x)
 
     x_grip = _bisect(spare, 0.0, 3.0 * float(car.mass) * G)
