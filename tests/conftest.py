@@ -44,3 +44,33 @@ def stadium(make_stadium):
 def default_car():
     """The default preset."""
     return diffveh.get_preset("default")
+
+
+@pytest.fixture(scope="session")
+def stadium_sweep(default_car, stadium):
+    """``(grid, skills, rows, result)``: a batch of 8 laps on the stadium at the command
+    line's settings (``SimConfig()``: Euler at 2 ms) and the default limits, in the grid order
+    roll_front_share x mass x skill; point 0 is the default car at skill 1 (its single lap),
+    point 7 share 0.7, mass 1250 kg, skill 1.5. The fast tier's laps on the stadium use the
+    same settings, so the library's, the chunked, the command line's and the batch's laps
+    there are one compiled program of each kind."""
+    from diffveh.model import balance
+    from diffveh.sim import batch
+
+    car = default_car
+    grid = {
+        "roll_front_share": [float(balance.roll_front_share(car)), 0.7],
+        "mass": [float(car.mass), 1250.0],
+    }
+    skills = [1.0, 1.5]
+    rows, res = batch.sweep(
+        stadium,
+        car,
+        grid,
+        skills,
+        diffveh.SpeedProfileParams(),
+        diffveh.SimConfig(),
+        track_name="stadium",
+        return_result=True,
+    )
+    return grid, skills, rows, res

@@ -11,9 +11,6 @@ from diffveh.model import balance
 from diffveh.plot import sweep as plot_sweep
 from diffveh.sim import batch
 
-CFG = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50, t_max=26.0)
-LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
-
 
 @pytest.fixture(scope="module")
 def car():
@@ -86,18 +83,13 @@ def test_grid_points_shape_and_order():
 
 
 # ------------------------------------------------------------------------------ laps
-@pytest.fixture(scope="module")
-def swept(car, stadium):
-    grid = {"roll_front_share": [0.4, 0.7], "mass": [1093.295, 1250.0]}
-    rows, res = batch.sweep(
-        stadium, car, grid, [1.0, 1.5], LIMITS, CFG, track_name="stadium", return_result=True
-    )
-    return grid, rows, res
+# The batch is tests/conftest.py's ``stadium_sweep`` (8 laps at the command line's settings),
+# the same compiled batch program as tests/test_engine.py's batch member.
 
 
-def test_sweep_rows_follow_the_grid_order(swept):
-    grid, rows, res = swept
-    _, vals, skills = batch.grid_points(grid, [1.0, 1.5])
+def test_sweep_rows_follow_the_grid_order(stadium_sweep):
+    grid, skills, rows, res = stadium_sweep
+    _, vals, skills = batch.grid_points(grid, skills)
     assert len(rows) == 8 and res.lap_time.shape == (8,)
     for i, r in enumerate(rows):
         assert r["index"] == i
@@ -121,11 +113,13 @@ def test_sweep_rows_follow_the_grid_order(swept):
     assert rows[2]["lap_time_s"] > rows[0]["lap_time_s"]
 
 
-def test_batched_lap_equals_single_lap(swept, car, stadium):
-    _, _, res = swept
+def test_batched_lap_equals_single_lap(stadium_sweep, car, stadium):
+    _, _, _, res = stadium_sweep
     i = 7  # share 0.7, mass 1250, skill 1.5
     c = balance.with_roll_front_share(dataclasses.replace(car, mass=1250.0), 0.7)
-    single = diffveh.simulate_lap(c, diffveh.make_driver(c, skill=1.5), stadium, LIMITS, CFG)
+    single = diffveh.simulate_lap(
+        c, diffveh.make_driver(c, skill=1.5), stadium, sp.SpeedProfileParams(), diffveh.SimConfig()
+    )
     for f in (
         "lap_time",
         "rms_offset",

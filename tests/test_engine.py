@@ -11,8 +11,7 @@ import pytest
 import diffveh
 from diffveh.driving import centreline
 from diffveh.driving import speed_profile as sp
-from diffveh.model import balance
-from diffveh.sim import batch, engine, simulate
+from diffveh.sim import engine, simulate
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +28,9 @@ def test_nearby_lengths_share_a_size_bucket_and_far_ones_do_not():
         assert 0.88 <= length / m <= 1.0  # never coarser than asked, at most 12 % finer
 
 
-def test_library_chunked_cli_and_batch_laps_are_one_computation(car, tmp_path, stadium):
+def test_library_chunked_cli_and_batch_laps_are_one_computation(
+    car, tmp_path, stadium, stadium_sweep
+):
     """Bit-identical lap time from simulate_lap, a ChunkedLap, the command line and a batch
     member (the same compiled pieces), and the command line compiles nothing new."""
     trk = stadium
@@ -66,17 +67,15 @@ def test_library_chunked_cli_and_batch_laps_are_one_computation(car, tmp_path, s
     cli_lib = diffveh.simulate_lap(car, d, cli_trk, None, cfg)
     assert summary["lap_time_s"] == pytest.approx(float(cli_lib.summary.lap_time), abs=1e-4)
 
-    # a batch member: the vmap of the same pieces
-    share = float(balance.roll_front_share(car))
-    rows, res = batch.sweep(
-        trk, car, {"roll_front_share": [share, 0.4]}, [1.0], limits, cfg, return_result=True
-    )
+    # a batch member: the vmap of the same pieces (conftest's sweep on this track at these
+    # settings; point 0 is this car at skill 1)
+    _, _, _, res = stadium_sweep
     assert float(res.summary.lap_time[0]) == t_lib
     assert float(res.summary.lap_time[1]) != t_lib
 
 
 def test_a_second_track_of_nearby_length_does_not_recompile(car, make_stadium):
-    cfg = simulate.SimConfig(record_every=50)
+    cfg = simulate.SimConfig()  # the stadium's lap program (tests/conftest.py)
     d = diffveh.make_driver(car)
     a, b = make_stadium(60.0), make_stadium(66.0)  # 309 m and 321 m
     assert a.n_points == b.n_points
@@ -89,6 +88,22 @@ def test_a_second_track_of_nearby_length_does_not_recompile(car, make_stadium):
     assert float(rb.history.s[rb.history.active].max()) > float(a.length)
 
 
+def test_a_python_float_field_does_not_recompile(car, stadium):
+    """``dataclasses.replace(car, mass=1250.0)`` puts a Python float where an array was: the
+    engine gives it the other leaves' dtype, so the lap reuses the compiled program and
+    equals the lap of the same value as an array."""
+    cfg = simulate.SimConfig()  # the stadium's lap program (tests/conftest.py)
+    d = diffveh.make_driver(car)
+    base = diffveh.simulate_lap(car, d, stadium, None, cfg)
+    count = engine.compilation_count()
+    heavy = diffveh.simulate_lap(dataclasses.replace(car, mass=1250.0), d, stadium, None, cfg)
+    assert engine.compilation_count() == count
+    as_array = dataclasses.replace(car, mass=np.float64(1250.0) + np.zeros(()))
+    same = diffveh.simulate_lap(as_array, d, stadium, None, cfg)
+    assert float(heavy.summary.lap_time) == float(same.summary.lap_time)
+    assert float(heavy.summary.lap_time) > float(base.summary.lap_time)
+
+
 def test_simulate_lap_inside_a_transformation_runs_the_pure_lap(car, stadium):
     """Under jit/grad simulate_lap cannot run a host loop: it runs the pure lap, whose lap
     time is the engine's to rounding."""
@@ -96,7 +111,7 @@ def test_simulate_lap_inside_a_transformation_runs_the_pure_lap(car, stadium):
 
     trk = stadium
     d = diffveh.make_driver(car)
-    cfg = simulate.SimConfig(record_every=50)
+    cfg = simulate.SimConfig()  # the stadium's lap program (tests/conftest.py)
     eng = float(diffveh.simulate_lap(car, d, trk, None, cfg).summary.lap_time)
 
     def lap_time(kp):

@@ -22,8 +22,9 @@ def car():
     return diffveh.get_preset("understeer")
 
 
-#: [m] radius of the narrow test ring: 974 m round, the size bucket of the 977 m stadium
-#: below (1024 samples), so that its lap and the stadium's are one compiled program
+#: [m] radius of the test rings (narrow and constant-radius): 974 m round, the size bucket of
+#: the 977 m stadium below (1024 samples), so that their laps and the stadium's are one
+#: compiled program
 RING_RADIUS_M = 155.0
 
 
@@ -88,8 +89,9 @@ def test_lap_time_is_the_interpolated_finish_crossing(stadium_lap, stadium):
 
 
 def test_constant_radius_arc_tracked(car):
-    ring = _ring(80.0)
-    limits = sp.SpeedProfileParams(a_lat_max=5.0)
+    """Steady cornering on the 155 m ring (the stadium's lap program) at 4 m/s^2, 24 m/s."""
+    ring = _ring(RING_RADIUS_M)
+    limits = sp.SpeedProfileParams(a_lat_max=4.0)
     res = diffveh.simulate_lap(car, diffveh.make_driver(car), ring, limits, FAST)
     assert bool(res.completed)
     act = np.asarray(res.active)
@@ -99,8 +101,9 @@ def test_constant_radius_arc_tracked(car):
     assert np.max(np.abs(n[settled])) < 0.15
     ay = np.asarray(res.lateral_acceleration)[act][settled]
     u = np.asarray(res.speed)[act][settled]
-    # steady cornering: a_y = u^2 / R (R = 80 m plus the small offset)
-    np.testing.assert_allclose(ay, u**2 / (80.0 + n[settled]), rtol=0.01)
+    # steady cornering: a_y = u^2 / R (R = 155 m plus the small offset)
+    np.testing.assert_allclose(ay, u**2 / (RING_RADIUS_M + n[settled]), rtol=0.01)
+    assert 3.5 < float(np.mean(ay)) < 4.5  # at the asked lateral acceleration
     # the tanh speed law holds the target to within ~1 m/s (its steady-state error)
     v_t = np.asarray(res.v_target)[act][settled]
     assert np.all(np.abs(u - v_t) < 1.0)

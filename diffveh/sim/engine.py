@@ -83,9 +83,22 @@ def _aval_key(tree):
 
 
 def _as_arrays(tree):
-    """Every leaf a JAX array (Python floats become weakly typed scalars): the compiled
-    programs are keyed and called on arrays."""
-    return jax.tree_util.tree_map(jnp.asarray, tree)
+    """Every leaf a JAX array: the compiled programs are keyed and called on arrays.
+
+    A Python float leaf (``dataclasses.replace(car, mass=1250.0)``) would be a weakly typed
+    scalar, a different argument type from the strongly typed leaf it replaced, and so a
+    new compilation of the same lap; it takes the floating dtype of the other leaves
+    instead (the dtype a weak scalar computes in beside them, so no value changes)."""
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    arrays = [jnp.asarray(x) for x in leaves]
+    strong = [a.dtype for a in arrays if not a.weak_type and jnp.issubdtype(a.dtype, jnp.floating)]
+    if strong:
+        dtype = jnp.result_type(*strong)
+        arrays = [
+            a.astype(dtype) if a.weak_type and jnp.issubdtype(a.dtype, jnp.floating) else a
+            for a in arrays
+        ]
+    return jax.tree_util.tree_unflatten(treedef, arrays)
 
 
 @functools.cache
