@@ -22,6 +22,24 @@ def test_scalar_decay_matches_exponential():
         assert float(ys[-1]) == float(y)
 
 
+@pytest.mark.parametrize("method, expected", [("rk4", 4), ("heun", 2), ("euler", 1)])
+def test_measured_convergence_order_on_the_harmonic_oscillator(method, expected):
+    """x'' = -x from (1, 0) over 2 s, exact (cos t, -sin t): halving dt three times, log2 of
+    the successive error ratios is the method's order within 0.1 (the vehicle's own check,
+    below, is in the ci tier)."""
+
+    def rhs(y, t):
+        return jnp.stack([y[1], -y[0]])
+
+    errors = []
+    for k in range(4):
+        n = 40 * 2**k
+        y, _ = integrate.integrate(rhs, jnp.array([1.0, 0.0]), 2.0 / n, n, method)
+        errors.append(float(jnp.max(jnp.abs(y - jnp.array([np.cos(2.0), -np.sin(2.0)])))))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all(np.abs(orders - expected) < 0.1), (errors, orders)
+
+
 def test_time_argument_and_observe():
     # dy/dt = cos t from 0 to pi/2: y = sin t; RK4 integrates it (a quadrature) very exactly.
     y, obs = integrate.integrate(
@@ -98,6 +116,7 @@ def reference():
     return _vec(_run(_SMOOTH, 1.0 / 32000, 32000, "rk4"))
 
 
+@pytest.mark.slow  # three integrator programs of the 10-DOF car and a 32 000-step reference
 @pytest.mark.parametrize(
     "method, dt0, expected",
     [("rk4", 2e-3, 4), ("heun", 1e-3, 2), ("euler", 1e-3, 1)],

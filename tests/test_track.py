@@ -1,8 +1,6 @@
 """Track pipeline: files, geometry, interpolation, coordinates, reference speed profile."""
 
-import csv
 import math
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -16,9 +14,6 @@ from diffveh.driving import speed_profile as sp
 from diffveh.driving import track as T
 from diffveh.io import track_io
 
-# ../shared beside the repository (a checkout and CI's clone both have it there)
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-
 REQUIRED = ["Monza", "Spa", "Silverstone", "Hockenheim", "Budapest", "Catalunya"]
 
 
@@ -28,13 +23,22 @@ def circle_track(radius, n=200, clockwise=False, width=4.0, config=None):
     return centreline.process(xy, np.full(n, width), np.full(n, width), cfg, correct_widths=False)
 
 
-def _reference_lengths():
-    path = SHARED / "tracks-source" / "track_lengths_computed.csv"
-    if not path.is_file():
-        pytest.skip(f"{path} not available")
-    with path.open() as fh:
-        rows = csv.DictReader(line for line in fh if not line.startswith("#"))
-        return {r["track"]: float(r["centerline_closed_length_m"]) for r in rows}
+#: Point counts and closed centreline lengths [m] (sum of the segment lengths, the closing
+#: one included) of the shipped circuits' source files (the TUM racetrack database,
+#: tracks/README.md), tabulated when they were imported, independently of diffveh's code:
+#: the processed track must keep the file's length.
+REFERENCE_LENGTHS_M = {
+    "BrandsHatch": (781, 3904.5),
+    "Budapest": (876, 4376.9),
+    "Catalunya": (931, 4649.8),
+    "Hockenheim": (914, 4569.2),
+    "Monza": (1159, 5790.2),
+    "Norisring": (460, 2295.8),
+    "Silverstone": (1178, 5886.8),
+    "Spa": (1401, 7000.1),
+    "Spielberg": (864, 4315.4),
+    "Zandvoort": (864, 4316.5),
+}
 
 
 # ------------------------------------------------------------------ shipped data
@@ -47,7 +51,19 @@ def test_shipped_tracks_include_required_circuits_and_thesis_course():
     assert len(names) >= 11
 
 
-@pytest.mark.parametrize("name", sorted(track_io.shipped_tracks()))
+#: Circuits whose length check runs in the fast tier: the thesis course and Monza, whose
+#: processing programs the fast tier compiles anyway (test_api, the heading test); each other
+#: circuit is a size bucket of its own (one processing program each), checked in the ci tier.
+FAST_CIRCUITS = ("windsor_f463", "Monza")
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        n if n in FAST_CIRCUITS else pytest.param(n, marks=pytest.mark.slow)
+        for n in sorted(track_io.shipped_tracks())
+    ],
+)
 def test_closed_length_matches_reference(name):
     """Processed closed length within 0.5 % of the reference polygon length."""
     track, raw = diffveh.load_track(name)
@@ -56,8 +72,8 @@ def test_closed_length_matches_reference(name):
         ref = centreline.polygon_length(raw.xy)
         assert 2400 < ref < 2600  # the thesis course is ~2.5 km
     else:
-        ref = _reference_lengths()[name]
-        assert len(raw.xy) == {"Monza": 1159, "Spa": 1401}.get(name, len(raw.xy))
+        n_points, ref = REFERENCE_LENGTHS_M[name]
+        assert len(raw.xy) == n_points
     assert abs(float(track.length) / ref - 1.0) < 0.005
     # a simple closed loop turns by exactly one full turn
     assert abs(abs(float(track.turning)) - 2 * math.pi) < 1e-9
@@ -77,7 +93,9 @@ def test_windsor_course_closes_over_its_overlap():
 # ------------------------------------------------------------------ geometry
 
 
-@pytest.mark.parametrize("radius", [20.0, 50.0, 100.0, 400.0])
+# radii whose circles fall in size buckets the fast tier processes anyway: the smoothing
+# test's 30 m arc, the 309 m stadium, test_simulate's 155 m ring, the thesis course
+@pytest.mark.parametrize("radius", [30.0, 50.0, 155.0, 400.0])
 @pytest.mark.parametrize("clockwise", [False, True])
 def test_circle_curvature_is_one_over_r(radius, clockwise):
     trk = circle_track(radius, n=int(2 * math.pi * radius / 3.0), clockwise=clockwise)

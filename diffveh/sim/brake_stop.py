@@ -11,7 +11,7 @@ ABS: a brake torque above the tyres' grip locks the wheels and the car slides.
 
 Example:
     >>> from diffveh.io.presets import default_car
-    >>> res = brake_stop(default_car(), 10.0)
+    >>> res = brake_stop(default_car(), 30.0)  # [m/s]: 108 km/h, near ECE R13-H's 100 km/h
     >>> bool(res.stays_at_rest and 5.0 < res.mean_deceleration_mps2 < 12.0)
     True
     >>> res.summary()["manoeuvre"]
