@@ -24,7 +24,8 @@ def car():
 
 @pytest.fixture(scope="module")
 def circle():
-    xy = centreline.circle_points(100.0, 300)
+    # 50 m: the size bucket of the tests' 309 m stadium (one processing program)
+    xy = centreline.circle_points(50.0, 300)
     return centreline.process(xy, np.full(300, 4.0), np.full(300, 4.0), correct_widths=False)
 
 
@@ -162,7 +163,7 @@ def test_preview_reads_the_track_ahead(car, circle):
     v_ref = jnp.full(circle.n_points, 25.0)
     pv = drv.preview(d, circle, v_ref, jnp.asarray(10.0), jnp.asarray(20.0))
     assert float(pv.distance) == pytest.approx(5.0 + 0.5 * 20.0, abs=1e-3)
-    assert float(pv.kappa_target) == pytest.approx(0.01, rel=1e-3)
+    assert float(pv.kappa_target) == pytest.approx(1.0 / 50.0, rel=1e-3)
     assert float(pv.v_target) == pytest.approx(25.0, abs=1e-9)
     # the smooth minimum sees a slow point ahead
     # 15 m/s from 20 to 24 m: around the preview point 10 + 0.8 * 15 = 22 m

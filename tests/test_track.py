@@ -177,6 +177,7 @@ def test_to_track_is_differentiable():
     track, _ = diffveh.load_track("Monza")
     x0, y0 = T.to_world(track, jnp.asarray(500.0), jnp.asarray(1.0))
 
+    @jax.jit  # one program per derivative mode, not each projection pass op by op
     def n_of(x):
         return T.to_track(track, x, y0)[1]
 
@@ -187,14 +188,14 @@ def test_to_track_is_differentiable():
 
 
 def test_speed_profile_on_circle_is_lateral_limit():
-    trk = circle_track(100.0)
+    trk = circle_track(155.0)  # test_simulate's ring's size bucket (one processing program)
     limits = sp.SpeedProfileParams(a_lat_max=8.0)
     v = sp.speed_profile(trk, limits)
     # the passes' smooth minimum settles EPS_V^2 / (4 eps) below the cap, where eps = ds a / v
-    # is the braking pass's gain per sample: finer samples sit a little lower (measured
-    # 0.96e-3 at ds = 1.0 m, 1.01e-3 at the 0.935 m of this track's size bucket, 1.03e-3 at
-    # the finest bucket spacing 0.90 m)
-    np.testing.assert_allclose(v, math.sqrt(8.0 * 100.0), rtol=1.1e-3)
+    # is the braking pass's gain per sample, a relative gap EPS_V^2 / (4 ds a) whatever the
+    # speed: finer samples sit a little lower (measured 0.96e-3 at ds = 1.0 m, 1.01e-3 at
+    # 0.935 m, 1.03e-3 at the finest bucket spacing 0.90 m)
+    np.testing.assert_allclose(v, math.sqrt(8.0 * 155.0), rtol=1.1e-3)
 
 
 def test_speed_profile_respects_limits_on_real_track():
