@@ -181,7 +181,9 @@ def _bisect_root(margin, lo, hi, n: int):
     x0 = jax.lax.stop_gradient(0.5 * (a + b))
     g0, slope = jax.jvp(margin, (x0,), (jnp.ones_like(x0),))  # forward mode: one input
     slope = jax.lax.stop_gradient(slope)
-    bracketed = jax.lax.stop_gradient(margin(hi)) < 0.0
+    # a limit inside the bracket moved its upper end (every midpoint was admissible
+    # otherwise; a root within 2^-n of the bracket of hi reads as hi): no margin(hi) copy
+    bracketed = jax.lax.stop_gradient(b) < hi
     # the Newton step only carries the derivative (g0 ~ 0); where the margin is not
     # decreasing at the root (a kink of a min) the bisection's value stands alone
     falling = slope < 0.0
