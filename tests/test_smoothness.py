@@ -196,7 +196,7 @@ def test_smooth_pedal_split(car):
         return jnp.stack([drive.sum(), brake.sum()])
 
     ts = jnp.linspace(-1.0, 1.0, 2001)
-    out = np.asarray(jax.vmap(sums)(ts))
+    out = np.asarray(jax.jit(jax.vmap(sums))(ts))
     assert np.all(out[:, 0] * out[:, 1] == 0.0)  # never throttle and brake at once
     assert np.all(out >= 0.0)
     np.testing.assert_allclose(out[np.asarray(ts) <= -w, 1], -5000.0 * np.asarray(ts)[ts <= -w])

@@ -39,7 +39,9 @@ def _stack(trees):
 
 @functools.partial(jax.jit, static_argnames=("n_steps",))
 def _simulate(params, state, controls, dt, n_steps):
-    """Fixed controls, RK4; returns the final state and the per-step pitch/roll/yaw/heave."""
+    """Fixed controls, explicit Euler (the lap's scheme; these checks are signs and mirror
+    symmetry, which every consistent scheme keeps: RK4 compiled four times the model for
+    nothing); returns the final state and the per-step pitch/roll/yaw/heave."""
 
     def rhs(y, t):
         return V.derivatives(y, controls, params)
@@ -47,7 +49,7 @@ def _simulate(params, state, controls, dt, n_steps):
     def observe(y, t):
         return jnp.stack([y.phi, y.theta, y.r, y.z, y.psi, y.y])
 
-    return integrate.integrate(rhs, state, dt, n_steps, "rk4", observe=observe)
+    return integrate.integrate(rhs, state, dt, n_steps, "euler", observe=observe)
 
 
 # --------------------------------------------------------------------------------------------
@@ -210,9 +212,13 @@ def steady_turns(car):
     speeds = jnp.array([20.0, 20.0, 24.5, 24.5])
     # Euler at 2 ms (the lap's scheme): the steady turn is a root of the derivatives, the same
     # for every consistent one-step scheme (test_small_steer_yaw_rate_gain_...)
-    run = jax.vmap(
-        lambda p, u: steady_state.hold_circle(
-            p, 100.0, u, duration_s=12.0, dt_s=2e-3, method="euler"
+    # jitted as a whole: the eager vmap would dispatch the set-up around the rig op by op
+    # (measured 13.9 s against 10.1 s, most of it compilation)
+    run = jax.jit(
+        jax.vmap(
+            lambda p, u: steady_state.hold_circle(
+                p, 100.0, u, duration_s=12.0, dt_s=2e-3, method="euler"
+            )
         )
     )
     return cars, run(_stack(cars), speeds)
@@ -475,7 +481,7 @@ def test_jit_and_vmap_over_cars_match_a_loop(car, cornering_state):
         balance.with_roll_front_share(car, 0.3),
         balance.with_roll_front_share(car, 0.55),
         balance.with_roll_front_share(dataclasses.replace(car, mass=car.mass * 1.2), 0.7),
-        V.replace_fields(car, h_rc_front=jnp.asarray(0.0), drag_area=jnp.asarray(0.0)),
+        V.replace_fields(car, h_rc_front=jnp.zeros(()), drag_area=jnp.zeros(())),  # float64
     ]
     # the loop runs the jitted single-car program (compared with the eager call below)
     single = jax.jit(V.derivatives, static_argnames="config")
