@@ -158,7 +158,7 @@ def test_interpolation_gradient_matches_finite_difference():
 
 
 def test_world_track_round_trip_and_left_is_positive():
-    track, _ = diffveh.load_track("Silverstone")
+    track, _ = diffveh.load_track("Monza")  # a bucket the tier processes anyway
     rng = np.random.default_rng(0)
     s = jnp.asarray(rng.uniform(0, float(track.length), 50))
     n = jnp.asarray(rng.uniform(-4.0, 4.0, 50))
