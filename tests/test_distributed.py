@@ -126,16 +126,48 @@ def test_two_processes_give_the_rows_of_one(tmp_path):
         return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
 
     assert len(one) == 3 and [r["index"] for r in two[0]] == [0, 1, 2]
-    # every process has every row, as one process. The rows are rounded (4-5 digits); the
-    # unrounded results agree to ~1e-14 relative (docs/distributed.md), far inside a digit
-    assert strip(two[0]) == strip(one)
-    assert strip(two[1]) == strip(one)
+    # every process has every row, as one process. The rows are rounded (4-5 digits) from the
+    # sweep's float32 results, which agree with one process's to float32 rounding, not bit
+    # for bit (docs/distributed.md): a printed value may differ by one unit of its last digit
+    # (seen: max_tyre_utilisation 0.84034 against 0.84035)
+    assert strip(two[0]) == strip(two[1])  # the two processes gathered the same rows
+    for got, want in zip(strip(two[0]), strip(one), strict=True):
+        _same_row(got, want)
     assert all(r["completed"] for r in one)  # real laps: lap times to compare
     assert len({r["lap_time_s"] for r in one}) > 1 or len({r["rms_offset_m"] for r in one}) > 1
     assert Path(plot).is_file()  # written once (a second writer would fail: never overwritten)
 
 
 # ---------------------------------------------------------------------------- fast checks
+def _last_digit(x: float) -> float:
+    """One unit of the last digit of ``x`` as printed (``repr``), e.g. 1e-5 for 0.84034."""
+    text = repr(x)
+    if "e" in text or "." not in text:
+        return abs(x) * 1e-15
+    return 10.0 ** -len(text.split(".")[1])
+
+
+def _same_row(got: dict, want: dict):
+    """Equal keys and values, floats within one unit of their last printed digit."""
+    assert got.keys() == want.keys()
+    for k, a in got.items():
+        b = want[k]
+        if isinstance(a, float) and isinstance(b, float):
+            assert abs(a - b) <= 1.01 * max(_last_digit(a), _last_digit(b)), (k, a, b)
+        else:
+            assert a == b, (k, a, b)
+
+
+def test_printed_rows_compare_to_their_last_digit():
+    _same_row({"a": 0.84034, "n": 2, "s": "x"}, {"a": 0.84035, "n": 2, "s": "x"})
+    with pytest.raises(AssertionError):
+        _same_row({"a": 0.84034}, {"a": 0.84036})
+    with pytest.raises(AssertionError):
+        _same_row({"a": 124.5231}, {"a": 124.5233})
+    with pytest.raises(AssertionError):
+        _same_row({"s": "valid"}, {"s": "invalid"})
+
+
 def test_one_process_does_not_join(monkeypatch):
     monkeypatch.delenv("JAX_COORDINATOR_ADDRESS", raising=False)
     monkeypatch.setenv("JAX_NUM_PROCESSES", "1")
