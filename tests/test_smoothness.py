@@ -159,10 +159,12 @@ def test_gradients_finite_everywhere(ptp):
         gs, gt = grad_at(ptp.engine_speeds, ptp.engine_torques, w)
         assert np.all(np.isfinite(np.asarray(gs))) and np.all(np.isfinite(np.asarray(gt)))
     # at a knot the torque depends on that map value only, with weight 1
-    gt = jax.grad(at, argnums=1)(ptp.engine_speeds, ptp.engine_torques, xs[8])
+    _, gt = grad_at(ptp.engine_speeds, ptp.engine_torques, xs[8])
     np.testing.assert_allclose(np.asarray(gt), np.eye(xs.size)[8], atol=1e-14)
     scales = jnp.array([0.9, 1.0, 1.1])
-    batch = jax.vmap(lambda s: at(ptp.engine_speeds, s * ptp.engine_torques, 3000 * RPM))(scales)
+    batch = jax.jit(jax.vmap(lambda s: at(ptp.engine_speeds, s * ptp.engine_torques, 3000 * RPM)))(
+        scales
+    )
     np.testing.assert_allclose(np.asarray(batch), 370.0 * np.asarray(scales), rtol=1e-14)
 
 

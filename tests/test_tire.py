@@ -456,8 +456,9 @@ def test_jit_and_vmap_match_eager(s1):
     for e, j, v in zip(eager, jitted, vmapped, strict=True):
         np.testing.assert_allclose(j, e, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(v, e, rtol=1e-12, atol=1e-9)
+    one = jax.jit(combined)  # scalar loads: broadcasting gives the same values
     for i, fz in enumerate(loads):
-        fx, fy, u = combined(s1, alpha, kappa, float(fz), g)
+        fx, fy, u = one(s1, alpha, kappa, float(fz), g)
         np.testing.assert_allclose([fx, fy, u], [e[i] for e in eager], rtol=1e-12, atol=1e-9)
     # vmap over stacked coefficient sets
     sets = [load_tire_set(n) for n in ("S1", "S2", "S3")]
