@@ -182,7 +182,7 @@ def envelope_profile(track: Track, env, aggression=1.0):
         >>> from diffveh.io.presets import default_car
         >>> from diffveh.io.track_io import load_track
         >>> track, _ = load_track("Monza")
-        >>> # skipped: compiling the envelope takes about a minute on a 2-core CPU
+        >>> # skipped: compiling the envelope takes ~16 s on a 2-core CPU
         >>> env = envelope.cached_envelope(default_car())  # doctest: +SKIP
         >>> v = envelope_profile(track, env, 0.9)  # doctest: +SKIP
     """

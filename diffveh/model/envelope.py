@@ -57,7 +57,7 @@ per-axle yaw-balance split of ``Y`` whatever the longitudinal force (the yaw mom
 drive or brake forces is neglected); roll and compliance steer only move the slip angle at
 which the axle works, not its capacity.
 
-Example (skipped in the doctests: compiling the envelope takes about a minute on a 2-core
+Example (skipped in the doctests: tracing and compiling the envelope take ~16 s on a 2-core
 CPU; ``tests/test_envelope.py`` computes it):
     >>> from diffveh.io.presets import default_car
     >>> env = cached_envelope(default_car())  # doctest: +SKIP
@@ -362,7 +362,7 @@ def envelope(params, config: EnvelopeConfig = EnvelopeConfig()) -> Envelope:
     Returns:
         :class:`Envelope`.
 
-    Example (skipped in the doctests: about a minute on a 2-core CPU, see the module's):
+    Example (skipped in the doctests: ~16 s to compile on a 2-core CPU, see the module's):
         >>> from diffveh.io.presets import default_car
         >>> env = envelope(default_car(), EnvelopeConfig(n_speeds=5))  # doctest: +SKIP
         >>> env.max_drive.shape  # (speeds, lateral fractions)  # doctest: +SKIP
