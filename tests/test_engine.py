@@ -98,7 +98,7 @@ def test_a_python_float_field_does_not_recompile(car, stadium):
     count = engine.compilation_count()
     heavy = diffveh.simulate_lap(dataclasses.replace(car, mass=1250.0), d, stadium, None, cfg)
     assert engine.compilation_count() == count
-    as_array = dataclasses.replace(car, mass=np.float64(1250.0) + np.zeros(()))
+    as_array = dataclasses.replace(car, mass=np.float64(1250.0))  # a strongly typed float64
     same = diffveh.simulate_lap(as_array, d, stadium, None, cfg)
     assert float(heavy.summary.lap_time) == float(same.summary.lap_time)
     assert float(heavy.summary.lap_time) > float(base.summary.lap_time)

@@ -276,7 +276,7 @@ def _kink_derivatives(p, args):
     """Value, jacfwd and jacrev in the slips, load and camber, jacrev in the coefficients and
     the load derivative of the peak slips and forces: one program for every coefficient set
     and point (the coefficients are traced), so the 24 cases below compile once."""
-    f = functools.partial(_combined_stacked, p)
+    f = _stacked(p)
     return (
         f(*args),
         jax.jacfwd(f, argnums=(0, 1, 2, 3))(*args),

@@ -321,6 +321,12 @@ def _preview_zero(zero):
     return types.SimpleNamespace(v_target=zero)
 
 
+def _edge_excess(track, s, n):
+    """[m] how far the offset ``n`` lies beyond the nearer edge at ``s`` (< 0: on track)."""
+    tp = interpolate(track, s)
+    return jnp.maximum(n - tp.w_left, -n - tp.w_right)
+
+
 def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c: LapCarry):
     """One step before the finish: (next carry, the record of its start state)."""
     st = c.state
@@ -328,13 +334,10 @@ def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c
         vehicle_params, driver, model, track, v_ref, st, c.memory, c.guess, config
     )
     finite = _all_finite(nxt)
-    tp = interpolate(track, st.s)
-    excess = jnp.maximum(st.n - tp.w_left, -st.n - tp.w_right)
+    excess = _edge_excess(track, st.s, st.n)
     # a step that ends RETIRE_EXCESS_M beyond an edge retires the lap at its start state,
     # the last one near the track (a car that diverges can land kilometres away in a step)
-    tp_next = interpolate(track, jnp.where(finite, nxt.s, st.s))
-    excess_next = jnp.maximum(nxt.n - tp_next.w_left, -nxt.n - tp_next.w_right)
-    retire = finite & (excess_next > RETIRE_EXCESS_M)
+    retire = finite & (_edge_excess(track, jnp.where(finite, nxt.s, st.s), nxt.n) > RETIRE_EXCESS_M)
     excess = jnp.where(retire, jnp.maximum(excess, RETIRE_EXCESS_M), excess)
     # a non-finite or retiring step freezes the lap at its start state (so a batch goes on)
     keep = finite & ~retire
