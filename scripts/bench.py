@@ -23,6 +23,8 @@ of docs/performance.md is set unless ``XLA_FLAGS`` is already set):
   (roll_front_share, xi, omega, kp, a_lat_max, a_brake_max, a_drive_max) in forward mode
   (``jax.jacfwd``) and reverse mode (``jax.value_and_grad``, a checkpoint per step), float64,
   against one forward evaluation of the objective in the same process, with peak RSS.
+* ``envelope``: the g-g-v envelope of the default car at the default ``EnvelopeConfig``
+  (float64): trace and lowering, XLA compilation, the HLO text's size and the run time.
 * ``baselines``: the same model without this project's loop: scipy's ``solve_ivp`` (RK45)
   over the jitted vector field with the driver in the loop (the route a user would take),
   and a Python loop of jitted single steps; both over the first ``--baseline-s`` seconds of
@@ -297,8 +299,35 @@ def child_tracks(args):
     }
 
 
+def child_envelope(args):
+    """The envelope's program: trace + lowering, compilation, HLO size, one run (float64)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from diffveh.io import presets
+    from diffveh.model import envelope
+
+    car, cfg = presets.default_car(), envelope.EnvelopeConfig()
+    t0 = time.perf_counter()
+    lowered = envelope._envelope_jit.trace(car, cfg).lower()
+    t1 = time.perf_counter()
+    compiled = lowered.compile()
+    t2 = time.perf_counter()
+    env = jax.block_until_ready(compiled(car))
+    t3 = time.perf_counter()
+    return {
+        "section": "envelope",
+        "trace_lower_s": round(t1 - t0, 2),
+        "compile_s": round(t2 - t1, 2),
+        "hlo_mb": round(len(lowered.as_text()) / 1e6, 2),
+        "run_s": round(t3 - t2, 3),
+        "max_lateral_30_mps": round(float(envelope.max_lateral_at(env, 30.0)), 3),
+    }
+
+
 CHILDREN = {
     "tracks": child_tracks,
+    "envelope": child_envelope,
     "lap": child_lap,
     "batch": child_batch,
     "grad": child_grad,
@@ -468,6 +497,14 @@ def main(argv=None) -> int:
         print(
             f"\n## the shipped circuits: {r['circuits']} circuits in {r['size_buckets']} size "
             f"buckets, {r['lap_programs']} lap programs compiled ({r['wall_s']:.0f} s in all)"
+        )
+    if "envelope" in sections:
+        (r,) = _child("envelope", env)
+        rows.append(r)
+        print(
+            f"\n## the envelope (default car and EnvelopeConfig, float64): trace + lowering "
+            f"{r['trace_lower_s']:.1f} s, compile {r['compile_s']:.1f} s, HLO {r['hlo_mb']} MB, "
+            f"run {r['run_s']:.2f} s (max lateral at 30 m/s {r['max_lateral_30_mps']} m/s^2)"
         )
     if "lap" in sections:
         print(f"\n## one lap ({args.track}, default car, Euler 2 ms)")
