@@ -3,7 +3,10 @@
 Every cost of :mod:`diffveh.sim.costs` (lap time, RMS offset, smooth peak offset, track-limit
 penalty) is differentiated w.r.t. the seven optimisable parameters (roll_front_share, xi,
 omega, kp, a_lat_max, a_brake_max, a_drive_max) with ``jax.jacrev`` and ``jax.jacfwd`` and
-compared with central finite differences in float64.
+compared with central finite differences in float64. On the stadium the human driver's
+reaction delay and steering lag are two more parameters (the driver has a delay of 0.1211 s,
+mid-way between two 2 ms steps, and a lag of 0.05 s), so the same harness checks the delayed
+command's interpolation in both modes.
 
 Finite differences: step ``h = rel * (box width)``; the lap's step count (the finish-line
 crossing step) is read from the lap time, and if ``x + h`` or ``x - h`` finishes in a different
@@ -27,6 +30,10 @@ from diffveh.driving import speed_profile as sp
 from optimise.problem import GRAD_CONFIG, LapProblem
 from optimise.space import NAMES, current_values
 
+#: The stadium's parameters: the optimiser's seven and the human driver's delay and lag.
+HUMAN_NAMES = ("reaction_delay_s", "steer_lag_s")
+STADIUM_NAMES = NAMES + HUMAN_NAMES
+
 COSTS = ("lap_time", "rms_offset", "peak_offset", "track_limits")
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 
@@ -43,7 +50,8 @@ class Setup:
 
     def __init__(self, problem, car, driver, limits):
         self.problem, self.car, self.driver, self.limits = problem, car, driver, limits
-        self.x0 = np.array([current_values(car, driver, limits, NAMES)[n] for n in NAMES])
+        self.names = problem.space.names
+        self.x0 = np.array([current_values(car, driver, limits, self.names)[n] for n in self.names])
 
         def f(x, trk):
             return cost_vector(problem, x, car, driver, limits, trk)
@@ -93,7 +101,7 @@ def check_fd(setup, trk, rel_h, costs, tol=0.02, mode="reverse"):
     width = np.asarray(setup.problem.space.hi) - np.asarray(setup.problem.space.lo)
     worst = {}
     rel_h = np.broadcast_to(np.asarray(rel_h, dtype=float), width.shape)
-    for i, name in enumerate(NAMES):
+    for i, name in enumerate(setup.names):
         fd, kind = setup.fd(x, trk, i, rel_h[i] * width[i], setup.problem.config.dt)
         for k in costs:
             floor = 1e-6 * np.max(np.abs(jac[k]))
@@ -126,8 +134,11 @@ def setup(car, tracks):
     # 36 s of simulated time: the slowest box corner laps in ~27 s (the default budget,
     # from the slowest limits, would be 60 s: reverse mode pays for every step)
     config = dataclasses.replace(GRAD_CONFIG, t_max=36.0)
-    problem = LapProblem.create(tracks[0], car, LIMITS, NAMES, config=config)
-    return Setup(problem, car, diffveh.make_driver(car), LIMITS)
+    problem = LapProblem.create(tracks[0], car, LIMITS, STADIUM_NAMES, config=config)
+    # a delay of 60.55 steps: the finite-difference steps (4e-6 s, 3e-6 s) stay inside one
+    # step interval, where the interpolated delayed command is linear in the delay
+    driver = diffveh.make_driver(car, profile="expert", reaction_delay_s=0.1211, steer_lag_s=0.05)
+    return Setup(problem, car, driver, LIMITS)
 
 
 def test_lap_is_a_valid_base_point(setup, tracks):
@@ -150,9 +161,12 @@ def test_reverse_mode_equals_forward_mode(setup, tracks):
 
 @pytest.mark.slow
 def test_gradients_match_central_differences_on_track(setup, tracks):
-    """Lap time, RMS and peak offset on the 4 m wide stadium (all seven parameters)."""
+    """Lap time, RMS and peak offset on the 4 m wide stadium (all nine parameters)."""
     worst = check_fd(setup, tracks[0], 1e-5, costs=(0, 1, 2))
     assert max(worst.values()) < 0.02
+    # the delay matters: more delay, worse tracking
+    jac = setup.jacobian(tracks[0], "reverse")
+    assert jac[1, setup.names.index("reaction_delay_s")] > 0
 
 
 @pytest.mark.slow
@@ -168,18 +182,27 @@ def test_gradients_finite_over_the_box(setup, tracks):
 
     At the corners the car leaves the track by metres (weak or extreme gains): the gradient
     is finite there but ill-conditioned (reverse and forward mode, compiled differently, then
-    differ by a few percent), so the two modes are compared on track only.
+    differ by a few percent), so the two modes are compared on track only. The corners and
+    the random points move the optimiser's seven parameters with no delay and no lag (with
+    the base point's 0.12 s delay the box's high-gain corner, kp 19.6, is unstable, as a
+    delayed high-gain loop must be, and the lap does not finish in the step budget); the last
+    point is the corner of all nine, where only finiteness is asked.
     """
+    n = len(NAMES)
     pts = setup.problem.space.sample(3, seed=3, edge=0.02)
+    pts[:, n:] = 0.0
     for k, x in enumerate(pts):
         x = jnp.asarray(x)
         fwd = np.asarray(setup.fwd(x, tracks[0]))
         assert np.all(np.isfinite(np.asarray(setup.f(x, tracks[0]))))
         assert np.all(np.isfinite(fwd)), (x, fwd)
         assert np.asarray(setup.f(x, tracks[0]))[0] < 35.0  # the lap finished in time
-        if k == 2:  # on track (max |offset| 0.15 m)
+        if k == 2:  # on track
             rev = np.asarray(setup.rev(x, tracks[0]))
             np.testing.assert_allclose(rev, fwd, rtol=1e-6, atol=1e-12 * np.max(np.abs(fwd)))
+    hi = jnp.asarray(setup.problem.space.sample(2, edge=0.02)[1])
+    assert np.all(np.isfinite(np.asarray(setup.f(hi, tracks[0]))))
+    assert np.all(np.isfinite(np.asarray(setup.fwd(hi, tracks[0]))))
 
 
 # ------------------------------------------------------------------------------ full laps

@@ -1,5 +1,6 @@
-"""The human driver in whole laps: a zero delay is today's lap, the delay is differentiable,
-and a delay degrades tracking as physics says it must."""
+"""The human driver in whole laps: a zero delay is today's lap, and a delay degrades tracking
+as physics says it must. (The gradients w.r.t. the delay and the lag, forward and reverse mode
+against central differences, are in tests/test_gradients.py's stadium harness.)"""
 
 import dataclasses
 
@@ -12,8 +13,6 @@ import diffveh
 from diffveh.driving import centreline
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
-from optimise.problem import GRAD_CONFIG, LapProblem
-from optimise.space import current_values
 
 LIMITS = sp.SpeedProfileParams(a_lat_max=7.0, v_max=30.0)
 #: Measured at commit 4b62c42 (before the human driver existed): the understeer preset on the
@@ -25,38 +24,6 @@ RMS_OFFSET_BEFORE_M = 0.13269506774940326
 @pytest.fixture(scope="module")
 def car():
     return diffveh.get_preset("understeer")
-
-
-@pytest.mark.slow
-def test_delay_gradient_matches_central_differences(car, stadium):
-    """d(cost)/d(reaction delay) and d/d(steer lag) by forward and reverse mode against
-    central differences (2 %). The delay sits mid-way between two steps (0.1211 s = 60.55
-    steps of 2 ms) and the FD step (1e-5 s) stays inside that interval, where the
-    interpolated command is linear in the delay."""
-    names = ("reaction_delay_s", "steer_lag_s")
-    config = dataclasses.replace(GRAD_CONFIG, t_max=30.0)
-    problem = LapProblem.create(stadium, car, LIMITS, names, config=config)
-    d = diffveh.make_driver(car, profile="expert", reaction_delay_s=0.1211, steer_lag_s=0.05)
-    x0 = jnp.array([current_values(car, d, LIMITS, names)[n] for n in names])
-
-    def costs(x):
-        r = problem.lap(x, car, d, LIMITS)
-        return jnp.stack([r.rms_offset, r.smooth_max_offset, r.lap_time])
-
-    f = jax.jit(costs)
-    base = np.asarray(f(x0))
-    assert np.all(np.isfinite(base))
-    jac_fwd = np.asarray(jax.jit(jax.jacfwd(costs))(x0))
-    jac_rev = np.asarray(jax.jit(jax.jacrev(costs))(x0))
-    np.testing.assert_allclose(jac_fwd, jac_rev, rtol=1e-8, atol=1e-12)
-    h = 1e-5
-    for i, name in enumerate(names):
-        e = jnp.zeros(2).at[i].set(h)
-        fd = (np.asarray(f(x0 + e)) - np.asarray(f(x0 - e))) / (2 * h)
-        for k in range(2):  # the offset costs (the lap time barely depends on the delay)
-            assert jac_fwd[k, i] == pytest.approx(fd[k], rel=0.02), (name, k)
-    # the delay matters: more delay, worse tracking
-    assert jac_fwd[0, 0] > 0
 
 
 @pytest.mark.slow
