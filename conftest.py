@@ -66,8 +66,69 @@ def pytest_report_header(config):
     return f"diffveh test tier: {tier()} (DIFFVEH_SLOW=1: ci, DIFFVEH_SLOW=all: release)"
 
 
+#: Scheduling hints for the two xdist workers (``--dist loadfile --no-loadscope-reorder``,
+#: pyproject.toml): the files are handed out in this order, the heaviest first (longest
+#: processing time first, so that the last files to run are short ones and both workers end
+#: together), then the others in collection order. Ordered by their test-seconds measured on
+#: the 2-core machine (CI run and fast-tier run of fb64d0d, fresh compilation cache); a wrong
+#: order costs only balance. xdist's default instead hands out the files with the most tests
+#: first, which left the two-test thesis-course regression and the notebooks to the end.
+HEAVY_FILES = {
+    "ci": (
+        "tests/test_notebooks.py",
+        "tests/test_gradients.py",
+        "tests/test_vehicle.py",
+        "tests/test_handling.py",
+        "tests/test_optimise.py",
+        "tests/test_lap_regression.py",
+        "tests/test_envelope.py",
+        "tests/test_steady_state.py",
+        "tests/test_tire.py",
+        "tests/test_simulate.py",
+        "tests/test_manoeuvres.py",
+        "tests/test_api.py",
+        "diffveh/sim/steady_state.py",
+        "tests/test_track.py",
+        "tests/test_integrate.py",
+        "tests/test_reliability.py",
+        "tests/test_smoothness.py",
+        "tests/test_distributed.py",
+        "tests/test_limit_laps.py",
+        "tests/test_batch.py",
+        "tests/test_fastmath.py",
+        "tests/test_human_driver.py",
+        "tests/test_devices.py",
+    ),
+    "fast": (
+        "tests/test_vehicle.py",
+        "tests/test_tire.py",
+        "tests/test_optimise.py",
+        "tests/test_track.py",
+        "tests/test_envelope.py",
+        "tests/test_smoothness.py",
+        "tests/test_fastmath.py",
+        "tests/test_manoeuvres.py",
+        "tests/test_simulate.py",
+        "tests/test_batch.py",
+        "tests/test_reliability.py",
+    ),
+}
+
+
+def _heaviest_first(items, level: str) -> None:
+    """Sort ``items`` in place by :data:`HEAVY_FILES` (stable: a file's tests keep their order)."""
+    order = HEAVY_FILES["ci" if level == "all" else level]
+    rank = {name: i for i, name in enumerate(order)}
+
+    def key(item):
+        return rank.get(item.nodeid.split("::", 1)[0], len(order))
+
+    items.sort(key=key)
+
+
 def pytest_collection_modifyitems(config, items):
     level = tier()
+    _heaviest_first(items, level)
     skip_slow = pytest.mark.skip(reason="ci tier: set DIFFVEH_SLOW=1 (CI=true runs it)")
     skip_release = pytest.mark.skip(reason="release tier: set DIFFVEH_SLOW=all")
     for item in items:
