@@ -247,9 +247,18 @@ class Study:
             [[levers[n] for n in LEVERS], [gains[n] for n in GAINS], self.fixed[i]]
         )
 
-    def laps(self, xs):
-        """Costs and lap figures of many parameter vectors, one batch."""
-        c, aux = jax.block_until_ready(self.evaluate(jnp.asarray(np.asarray(xs))))
+    def laps(self, xs, size: int | None = None):
+        """Costs and lap figures of many parameter vectors, one batch.
+
+        ``size``: pad the batch to this many laps (repeating the last vector; the extra laps
+        are dropped) so that batches of different lengths share one compiled program.
+        """
+        xs = np.asarray(xs)
+        n = len(xs)
+        if size is not None and size > n:
+            xs = np.concatenate([xs, np.repeat(xs[-1:], size - n, axis=0)])
+        c, aux = jax.block_until_ready(self.evaluate(jnp.asarray(xs)))
+        c, aux = c[:n], {k: v[:n] for k, v in aux.items()}
         ok = _valid(aux)
         return [
             {
@@ -314,12 +323,15 @@ def run_study(
     i_share = LEVERS.index("roll_front_share")
     lo, hi = study.moving.lo[i_share], study.moving.hi[i_share]
     shares = np.linspace(lo, hi, grid)
+    # the brute-force grid and the cross costs (setups x profiles: each profile's own, the
+    # base, the robust) as batches of one size: one compiled lap batch for both
+    batch = max(len(profiles) * grid, len(profiles) * (len(profiles) + 2))
     rows = []
     for i, b in enumerate(best):
         for s in shares:
             lev = dict(b["params"], roll_front_share=float(s))
             rows.append(study.full_vector(lev, b["params"], i))
-    bf = study.laps(rows)
+    bf = study.laps(rows, size=batch)
     brute = {}
     for i, p in enumerate(profiles):
         mine = bf[i * grid : (i + 1) * grid]
@@ -346,7 +358,7 @@ def run_study(
         for i, p in enumerate(profiles):
             xs.append(study.full_vector(lev, best[i]["params"], i))
             keys.append((s_name, p))
-    laps = study.laps(xs)
+    laps = study.laps(xs, size=batch)
     cross = {s: {} for s in setups}
     for (s_name, p), lap in zip(keys, laps, strict=True):
         cross[s_name][p] = lap
