@@ -1,4 +1,4 @@
-"""The driver: preview, three lateral laws, human limitations, tanh speed control (docs/driver.md;
+"""The driver: preview, four lateral laws, human limitations, tanh speed control (docs/driver.md;
 docs/physics.md sec. 8).
 
 Preview (thesis sec. 4.3, eq. 4.3): the look-ahead distance is ``l = 5 + 0.5 u`` metres, read
@@ -33,6 +33,13 @@ believed wheelbase ``L = a + b`` and understeer gradient ``K_us`` [rad per m/s^2
   ``kappa_ref = kappa_t + kappa_c``, then feedforward ``(L + K_us u^2) kappa_ref`` and feedback
   ``K_p (kappa_ref - r / u)``. The correction passes through ``L + K_us u^2 + K_p``: the
   believed mass barely changes it.
+* ``"crossover"``: Heilmeier's law with ``omega`` and ``K_p`` *designed* by the driver
+  from its internal model, its delay and lag at the current speed (:func:`crossover_gains`:
+  both loops keep the phase margin ``phase_margin``, the crossover model of McRuer and Jex
+  1967), through a gain schedule over the speed built once per lap
+  (:func:`with_gain_schedule`); ``xi`` stays the driver's and ``omega``, ``kp`` are ceilings.
+  The driver also reads the road ``(reaction_delay_s + steer_lag_s) u`` further ahead.
+  Experimental: docs/driver.md, "The crossover law", says where it stands.
 * ``"eom"``: the Windsor lap simulator's driver (EoM_F463.jl), the ancestor's, for
   cross-checks: ``delta = L kappa_t - 1.1 dpsi - 0.1 d`` through a first-order lag of
   10 1/s, which here is the steering-lag stage with ``steer_lag_s = 0.1`` (its default for
@@ -70,9 +77,9 @@ through the maximum brake torque and bias (:func:`diffveh.model.pedals.pedal_tor
 
 Why this module is longer than 400 lines: the driver is one concept read by one step: its
 parameters and named profiles (about 250 lines of documented data) and the laws that read them
-(preview, the three lateral laws, the human delay and lag, the two speed laws with slip
-control); splitting the laws from the parameters they document would send a reader to two files
-for every gain.
+(preview, the four lateral laws and the crossover design, the human delay and lag, the two
+speed laws with slip control); splitting the laws from the parameters they document would send
+a reader to two files for every gain.
 """
 
 from __future__ import annotations
@@ -88,12 +95,12 @@ from diffveh.model import bicycle
 from diffveh.model.powertrain import smoothstep
 from diffveh.numerics import fastmath
 from diffveh.numerics.fields import param, specs
-from diffveh.numerics.safe import smooth_clip, smooth_max
+from diffveh.numerics.safe import safe_atan2, smooth_clip, smooth_max, smooth_min
 
 #: Preview fractions of the look-ahead distance (thesis Fig. 4.6).
 PREVIEW_FRACTIONS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0)
 #: The lateral laws (module docstring).
-LAWS = ("thesis", "heilmeier", "eom")
+LAWS = ("thesis", "heilmeier", "eom", "crossover")
 #: The law of :func:`make_driver` when none is named (docs/driver.md says why).
 DEFAULT_LAW = "heilmeier"
 #: Speed laws: ``"preview"`` (thesis eq. 3.11, ``tanh(k_u e^3)`` on the smooth minimum of the
@@ -112,6 +119,10 @@ EOM_STEER_LAG_S = 0.1
 TAN_HEADING_LIMIT_RAD = math.radians(80.0)
 #: [s] longest reaction delay a lap's history buffer holds.
 MAX_REACTION_DELAY_S = 0.4
+#: [rad] default phase margin of the ``"crossover"`` law's offset loop (45 deg, the textbook
+#: robust choice; McRuer and Jex 1967 report human operators' margins of 20-60 deg in
+#: compensatory tracking).
+DEFAULT_PHASE_MARGIN_RAD = math.radians(45.0)
 
 
 #: Range of every internal-model multiplier.
@@ -150,6 +161,21 @@ MULTIPLIER_KEYS = tuple(f.name for f in dataclasses.fields(ModelMultipliers))
 
 @jax.tree_util.register_dataclass
 @dataclasses.dataclass(frozen=True)
+class GainSchedule:
+    """The ``"crossover"`` law's gains at the speeds :data:`SCHEDULE_SPEEDS`
+    (:func:`gain_schedule`), read by linear interpolation in the speed.
+
+    Attributes:
+        omega: (K,) [rad/s] natural frequency of the desired offset decay.
+        kp: (K,) [rad m] curvature feedback gain.
+    """
+
+    omega: jax.Array
+    kp: jax.Array
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
 class InternalModel:
     """The driver's belief about the car: a linear yaw-plane model (thesis sec. 3.1).
 
@@ -164,6 +190,13 @@ class InternalModel:
             ``(eps_f + eps_r)(h_cg - h_r) / K_phi``; times the believed mass it is
             :func:`diffveh.model.bicycle.roll_steer_gradient`, so a believed mass scales it too.
         understeer_scale: () [-] multiplier on the understeer gradient that results.
+        yaw_inertia: () [kg m^2] believed yaw moment of inertia: the true one times the
+            believed-mass multiplier (the driver knows the car's radius of gyration).
+        relaxation_length: () [m] believed lateral tyre relaxation length (the true one):
+            the tyres' side force lags the slip angle by ``sigma / u``.
+        schedule: the ``"crossover"`` driver's gains designed from this belief
+            (:func:`with_gain_schedule`, once per lap), or None: then the law designs them at
+            every call (:func:`crossover_gains`).
     """
 
     mass: float
@@ -173,6 +206,9 @@ class InternalModel:
     c_rear: float
     roll_steer: float
     understeer_scale: float = 1.0
+    yaw_inertia: float = 0.0
+    relaxation_length: float = 0.0
+    schedule: GainSchedule | None = None
 
     def understeer_gradient(self):
         """() [rad per m/s^2] ``K_us,int = (m / L)(b / C_f - a / C_r) + roll steer``, the
@@ -205,6 +241,8 @@ class DriverParams:
         slip_limit: () [-] feedforward speed law: slip ratio, as a fraction of the tyre's
             peak slip ratio, at which the slip control starts to take pedal away
             (:func:`slip_control`).
+        phase_margin: () [rad] ``"crossover"`` law: the phase margin its offset loop keeps
+            against the driver's effective delay (:func:`crossover_gains`).
         multipliers: the :class:`ModelMultipliers` of the driver's internal model.
         law: static; one of :data:`LAWS`.
         speed_law: static; one of :data:`SPEED_LAWS`.
@@ -225,6 +263,7 @@ class DriverParams:
     speed_kp: float = param("1/s", 0.0, 20.0, "feedforward speed law gain")
     speed_lead_s: float = param("s", 0.0, 1.0, "feedforward speed law lead time")
     slip_limit: float = param("-", 0.3, 3.0, "slip-control onset / peak slip ratio")
+    phase_margin: float = param("rad", 0.1, 1.2, "crossover law: phase margin of the offset loop")
     multipliers: ModelMultipliers
     law: str = dataclasses.field(default=DEFAULT_LAW, metadata={"static": True})
     speed_law: str = dataclasses.field(default=DEFAULT_SPEED_LAW, metadata={"static": True})
@@ -263,6 +302,8 @@ DEFAULT_GAINS = {
     "heilmeier": {"xi": 0.8, "omega": 4.0, "kp": 4.0},
     "thesis": {"xi": 1.5, "omega": 5.0, "kp": 0.0},
     "eom": {"xi": 0.8, "omega": 4.0, "kp": 4.0},
+    # the ceilings of the designed omega and K_p (crossover_gains): the fields' upper bounds
+    "crossover": {"xi": 0.8, "omega": 5.0, "kp": 20.0},
 }
 
 #: Named drivers (docs/driver.md gives the sources and the tuning). Each sets some of:
@@ -360,6 +401,8 @@ def internal_model(vehicle, multipliers=1.0) -> InternalModel:
         c_rear=cr * m.c_rear,
         roll_steer=bicycle.roll_steer_gradient(vehicle) / vehicle.mass * m.roll_steer,
         understeer_scale=m.understeer_gradient,
+        yaw_inertia=vehicle.i_zz * m.mass,
+        relaxation_length=vehicle.wheels.relaxation_length_lateral,
     )
 
 
@@ -425,6 +468,7 @@ def make_driver(
         "speed_kp": 2.0,
         "speed_lead_s": 0.0,
         "slip_limit": 0.9,
+        "phase_margin": DEFAULT_PHASE_MARGIN_RAD,
     }
     unknown = set(gains) - set(values)
     if unknown:
@@ -463,8 +507,217 @@ def _safe_speed(u):
 
 
 def preview_distance(driver: DriverParams, u):
-    """() [m] look-ahead distance ``preview_base + preview_time * u`` (thesis eq. 4.3)."""
-    return driver.preview_base + driver.preview_time * smooth_max(u, 0.0, 0.1)
+    """() [m] look-ahead distance ``preview_base + preview_time * u`` (thesis eq. 4.3).
+
+    The ``"crossover"`` driver knows its own delay and lag and reads the road that much
+    further ahead, ``preview_base + (preview_time + reaction_delay_s + steer_lag_s) u``, so
+    that its delayed feed-forward arrives when the curvature does (predictive compensation).
+    """
+    lead = driver.reaction_delay_s + driver.steer_lag_s if driver.law == "crossover" else 0.0
+    return driver.preview_base + (driver.preview_time + lead) * smooth_max(u, 0.0, 0.1)
+
+
+def _design_speed(u):
+    """Forward speed bounded smoothly below by 1 m/s for the design's divisions by u (within
+    2e-5 m/s of ``u`` above 3 m/s)."""
+    return smooth_max(u, 1.0, 0.05)
+
+
+def _single_track(model: InternalModel, u):
+    """Coefficients ``(n1, n2, d1, d2, t_r)`` of the believed car's normalised responses at
+    speed ``u``: ``a_y / (G_a delta) = (1 + n1 s + n2 s^2) / (1 + d1 s + d2 s^2)`` and
+    ``r / (G_r delta) = (1 + t_r s) / (1 + d1 s + d2 s^2)`` (:func:`vehicle_delay` gives
+    the model)."""
+    us = _design_speed(u)
+    m, a, b, iz = model.mass, model.a, model.b, model.yaw_inertia
+    cf, cr = model.c_front, model.c_rear
+    wheelbase = a + b
+    neutral = cf * cr * wheelbase**2 / us**2
+    delta0 = neutral * smooth_max(1.0 - m * (a * cf - b * cr) / neutral, 0.05, 0.01)
+    d1 = (m * (a * a * cf + b * b * cr) + iz * (cf + cr)) / (us * delta0)
+    t_r = m * a * us / (wheelbase * cr)
+    return b / us, iz / (wheelbase * cr), d1, m * iz / delta0, t_r
+
+
+def vehicle_delay(model: InternalModel, u):
+    """() [s] low-frequency delay of the believed car's lateral response to steer.
+
+    The linear single-track model of the internal model (lateral velocity and yaw rate at
+    constant forward speed ``u``; docs/driver.md, "The crossover law") has
+
+        a_y / delta = G_a (1 + (b/u) s + I_z s^2 / (L C_r)) / (1 + d_1 s + d_2 s^2),
+        r / delta = G_r (1 + m a u s / (L C_r)) / (1 + d_1 s + d_2 s^2),
+        d_1 = (m E + I_z C) / (u Delta_0),  d_2 = m I_z / Delta_0,
+        C = C_f + C_r,  E = a^2 C_f + b^2 C_r,  Delta_0 = C_f C_r L^2 / u^2 - m (a C_f - b C_r),
+
+    whose lateral phase at low frequency is ``-w (d_1 - b/u)``: the delay ``d_1 - b/u``. At
+    low speed it is negative (the kinematic response leads the steer); it is bounded below
+    smoothly by 0. A believed car beyond its critical speed (``Delta_0 <= 0``) is held at
+    5 % of its neutral ``Delta_0``.
+    """
+    n1, _, d1, _, _ = _single_track(model, u)
+    return smooth_max(d1 - n1, 0.0, 1e-3)
+
+
+#: Bisection steps of each loop of the crossover design (log w in [-3, 5]: 0.05-150 rad/s,
+#: to 2e-11 relative), then one Newton step for the derivatives (:func:`_root_log`).
+CROSSOVER_BISECTION_STEPS = 40
+#: [m/s] speeds of the crossover law's gain schedule (:func:`gain_schedule`; 2 m/s apart).
+SCHEDULE_SPEEDS = tuple(1.0 + 2.0 * k for k in range(46))
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class CrossoverDesign:
+    """The ``"crossover"`` law's gains at one speed (:func:`crossover_gains`).
+
+    Attributes:
+        omega_c: () [rad/s] crossover frequency of the offset loop.
+        omega: () [rad/s] natural frequency of the desired offset decay.
+        kp: () [rad m] curvature feedback gain.
+        omega_i: () [rad/s] crossover frequency of the curvature (yaw-rate) loop.
+        tau_e: () [s] the lumped effective delay: reaction delay + steering lag + tyre lag
+            + :func:`vehicle_delay`.
+    """
+
+    omega_c: jax.Array
+    omega: jax.Array
+    kp: jax.Array
+    omega_i: jax.Array
+    tau_e: jax.Array
+
+
+def _root_log(f):
+    """The first crossing of ``f(log w)`` from positive to negative in log w in [-3, 5]
+    (bisection, :data:`CROSSOVER_BISECTION_STEPS`), or 5 where ``f`` stays positive.
+
+    The bisection is a constant for the derivatives; one Newton step from it,
+    ``x - f(x) / f'(x)``, gives the root's derivatives w.r.t. everything ``f`` depends on
+    (the implicit-function theorem) and moves its value by ~1e-11.
+    """
+    lo, hi = -3.0, 5.0
+
+    def halve(_, bracket):
+        a, b = bracket
+        mid = 0.5 * (a + b)
+        pos = f(mid) > 0.0
+        return jnp.where(pos, mid, a), jnp.where(pos, b, mid)
+
+    zero = jnp.zeros_like(f(jnp.asarray(lo)))
+    a, b = jax.lax.fori_loop(0, CROSSOVER_BISECTION_STEPS, halve, (zero + lo, zero + hi))
+    x = jax.lax.stop_gradient(0.5 * (a + b))
+    y, slope = jax.jvp(f, (x,), (jnp.ones_like(x),))
+    no_root = jax.lax.stop_gradient(f(jnp.asarray(hi)) > 0.0)
+    safe_slope = jnp.where(no_root, -1.0, smooth_min(slope, -1e-6, 1e-7))
+    return jnp.where(no_root, hi, x - jnp.where(no_root, 0.0, y) / safe_slope)
+
+
+def crossover_gains(driver: DriverParams, model: InternalModel, u) -> CrossoverDesign:
+    """The ``"crossover"`` law's design at speed ``u``: both loops at the phase margin.
+
+    Plant (the driver's internal model, :func:`vehicle_delay`): the steer reaches the car
+    through ``A(s) = exp(-tau s) / ((1 + T s)(1 + T_s s))`` (reaction delay ``tau``,
+    steering lag ``T``, tyre lag ``T_s = sigma / u``), the car answers with ``a_y`` and
+    ``r`` as the linear single-track model says.
+
+    1. **Curvature loop** (the ``K_p (kappa_ref - r / u)`` term, the driver's feel for the
+       yaw rate): ``L_i = K_p A G_r / u``. The driver takes the crossover ``omega_i`` where
+       ``arg(A G_r) = -pi + phase_margin`` and ``K_p = u / |A G_r(j omega_i)|`` there,
+       held smoothly below ``driver.kp`` (the ceiling).
+    2. **Offset loop** (the desired decay ``d'' + 2 xi omega d' + omega^2 d = 0``):
+       ``L_o = (omega^2 + 2 xi omega s) / s^2 * H`` with ``H = kappa_car / kappa_ref`` the
+       closed curvature loop, ``H = A (G_a / u^2)(L_b + K_p) / (1 + L_i)`` (``L_b = L +
+       K_us u^2`` the feed-forward's believed steer per curvature). For the damping ratio
+       ``xi`` and a crossover ``omega_c``, ``|L_o| = 1`` gives ``omega^2 = omega_c^2
+       (sqrt(4 xi^4 + 1 / |H|^2) - 2 xi^2)``; the crossover model (McRuer and Jex 1967:
+       the human adapts its gain to its delay, keeping a phase margin) fixes ``omega_c`` by
+       ``atan(2 xi omega_c / omega) + arg H(j omega_c) = phase_margin``. ``omega`` is held
+       smoothly below ``driver.omega`` (the ceiling).
+
+    Both conditions are solved in ``log w`` (:func:`_root_log`). So the gains follow the
+    believed car, the speed and the driver's own delay and lag: a new car needs no new gains.
+    """
+    xi, tau, lag, pm = driver.xi, driver.reaction_delay_s, driver.steer_lag_s, driver.phase_margin
+    us = _design_speed(u)
+    n1, n2, d1, d2, t_r = _single_track(model, us)
+    t_s = model.relaxation_length / us
+    lb = model.a + model.b + model.understeer_gradient() * us * us
+    # steady-state gains: a_y / (u^2 delta) and r / (u delta) of the believed car
+    g_a = 1.0 / (
+        model.a
+        + model.b
+        + (model.understeer_gradient() - model.mass * model.roll_steer * model.understeer_scale)
+        * us
+        * us
+    )
+    g_r = g_a
+
+    def den(w):  # 1 + d1 s + d2 s^2 at s = jw: magnitude and phase
+        return jnp.hypot(1.0 - d2 * w * w, d1 * w), safe_atan2(d1 * w, 1.0 - d2 * w * w)
+
+    def actuation(w):  # A(jw): magnitude and phase
+        mag = 1.0 / jnp.sqrt((1.0 + (w * lag) ** 2) * (1.0 + (w * t_s) ** 2))
+        return mag, -w * tau - jnp.arctan(w * lag) - jnp.arctan(w * t_s)
+
+    def inner(w):  # A G_r (j w) / u: magnitude and phase
+        dm, dp = den(w)
+        am, ap = actuation(w)
+        return am * g_r * jnp.hypot(1.0, t_r * w) / dm, ap + jnp.arctan(t_r * w) - dp
+
+    tau_e = tau + lag + t_s + vehicle_delay(model, us)
+    omega_i = jnp.exp(_root_log(lambda x: inner(jnp.exp(x))[1] + jnp.pi - pm))
+    kp = smooth_min(1.0 / inner(omega_i)[0], driver.kp, 0.05)
+
+    def closed(w):  # H(jw): magnitude and phase
+        im_, ip = inner(w)
+        li_re, li_im = kp * im_ * jnp.cos(ip), kp * im_ * jnp.sin(ip)
+        dm, dp = den(w)
+        am, ap = actuation(w)
+        num_m = jnp.hypot(1.0 - n2 * w * w, n1 * w)
+        num_p = safe_atan2(n1 * w, 1.0 - n2 * w * w)
+        mag = am * g_a * num_m / dm * (lb + kp) / jnp.hypot(1.0 + li_re, li_im)
+        return mag, ap + num_p - dp - safe_atan2(li_im, 1.0 + li_re)
+
+    def omega_of(w):
+        hm = closed(w)[0]
+        return w * jnp.sqrt(jnp.sqrt(4.0 * xi**4 + 1.0 / (hm * hm)) - 2.0 * xi * xi)
+
+    def margin(x):
+        w = jnp.exp(x)
+        return jnp.arctan(2.0 * xi * w / omega_of(w)) + closed(w)[1] - pm
+
+    omega_c = jnp.exp(_root_log(margin))
+    omega = smooth_min(omega_of(omega_c), driver.omega, 0.05)
+    return CrossoverDesign(omega_c=omega_c, omega=omega, kp=kp, omega_i=omega_i, tau_e=tau_e)
+
+
+def gain_schedule(driver: DriverParams, model: InternalModel) -> GainSchedule:
+    """:func:`crossover_gains` at every speed of :data:`SCHEDULE_SPEEDS` (one batch)."""
+    speeds = jnp.asarray(SCHEDULE_SPEEDS, dtype=jnp.result_type(model.mass))
+    design = jax.vmap(lambda u: crossover_gains(driver, model, u))(speeds)
+    return GainSchedule(omega=design.omega, kp=design.kp)
+
+
+def with_gain_schedule(driver: DriverParams, model: InternalModel) -> InternalModel:
+    """``model`` with the ``"crossover"`` driver's :class:`GainSchedule` attached (other
+    laws: unchanged). The lap calls it once at its start; the design then costs an
+    interpolation per step instead of two root searches."""
+    if driver.law != "crossover":
+        return model
+    return dataclasses.replace(model, schedule=gain_schedule(driver, model))
+
+
+def scheduled_gains(driver: DriverParams, model: InternalModel, u):
+    """``(omega, kp)`` of the ``"crossover"`` law at speed ``u``: from the model's schedule
+    (linear in the speed, held at its ends) or, without one, designed at ``u``."""
+    if model.schedule is None:
+        design = crossover_gains(driver, model, u)
+        return design.omega, design.kp
+    speeds = jnp.asarray(SCHEDULE_SPEEDS, dtype=jnp.result_type(model.schedule.omega))
+    return (
+        jnp.interp(u, speeds, model.schedule.omega),
+        jnp.interp(u, speeds, model.schedule.kp),
+    )
 
 
 def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, kappa_target):
@@ -491,11 +744,16 @@ def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, k
         tan_h = jnp.tan(jnp.clip(dpsi, -TAN_HEADING_LIMIT_RAD, TAN_HEADING_LIMIT_RAD))
         correction = 2.0 * driver.xi * driver.omega * us * tan_h + driver.omega**2 * d
         delta = wheelbase * kappa_target - k_us * correction + driver.kp * (kappa_target - r / us)
-    elif driver.law == "heilmeier":
-        damping = 2.0 * driver.xi * driver.omega * us * fastmath.sin(dpsi)
-        kappa_c = -(damping + driver.omega**2 * d) / us**2
+    elif driver.law in ("heilmeier", "crossover"):
+        # the crossover law is Heilmeier's with omega and K_p designed from the internal model
+        if driver.law == "crossover":
+            omega, kp = scheduled_gains(driver, model, u)
+        else:
+            omega, kp = driver.omega, driver.kp
+        damping = 2.0 * driver.xi * omega * us * fastmath.sin(dpsi)
+        kappa_c = -(damping + omega**2 * d) / us**2
         kappa_ref = kappa_target + kappa_c
-        delta = (wheelbase + k_us * us**2) * kappa_ref + driver.kp * (kappa_ref - r / us)
+        delta = (wheelbase + k_us * us**2) * kappa_ref + kp * (kappa_ref - r / us)
     else:  # "eom": the Windsor simulator's law; its lag is the steering-lag stage
         delta = wheelbase * kappa_target - EOM_HEADING_GAIN * dpsi - EOM_OFFSET_GAIN * d
     return driver.max_steer * jnp.tanh(delta / driver.max_steer)

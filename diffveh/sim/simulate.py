@@ -401,7 +401,8 @@ class LapContext:
 def start_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
     """The lap's :class:`LapContext` and its carry at s = 0 (traceable; ``n_steps`` static)."""
     v_ref = reference_speed(track, limits, driver.aggression)
-    model = drv.internal_model(vehicle_params, driver.multipliers)
+    # the driver's belief about the car, and the gains it designs from it (crossover law)
+    model = drv.with_gain_schedule(driver, drv.internal_model(vehicle_params, driver.multipliers))
     t_budget = n_steps * config.dt
     carry0 = _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget)
     return LapContext(v_ref=v_ref, model=model), carry0

@@ -10,7 +10,7 @@ Closed-loop rig (continuous-time, integrated with the vehicle; not a driver mode
   the centre) and its rate ``d' = -d(rho)/dt``. Desired error dynamics
   ``d'' + 2 xi w d' + w^2 d = 0`` give the corrective curvature
   ``kappa_c = -(2 xi w d' + w^2 d) / u^2`` (the form of the driver's ``heilmeier``
-  curvature law, docs/driver.md "The three lateral laws") and ``kappa_ref = 1/R + kappa_c``.
+  curvature law, docs/driver.md "The lateral laws") and ``kappa_ref = 1/R + kappa_c``.
 * Steer ``delta = L kappa_ref + K_p (kappa_ref - psi_dot / u) + I``, ``dI/dt = K_i (kappa_ref -
   psi_dot / u)``: kinematic feedforward, curvature feedback and an integrator that learns the
   understeer, so that the radius is held with zero steady offset whatever the car's balance.
