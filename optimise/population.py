@@ -6,17 +6,14 @@ For each human profile (:data:`diffveh.driving.driver.HUMAN_PROFILES`: ``machine
 reparametrisation of the documented box, forward-mode gradients). All profiles optimise in
 *one* batched computation (``vmap`` over the profiles; Adam is element-wise, so the rows stay
 independent optimisations). Each profile keeps its own reaction delay, steering lag and
-belief (:data:`FIXED`).
-
-Then:
+belief (:data:`FIXED`). Then:
 
 * **brute force**: a grid over the roll share with every other parameter at each profile's
   optimum, one batch for all profiles; its best valid lap should lie within a grid step of the
   optimiser's roll share;
 * **robust setup**: the levers alone, minimising the *mean* cost over the profiles (each
   driving with its own optimal gains), one batched lap per step for the whole population;
-* **cross costs**: every profile driving every profile's optimal setup (with its own gains),
-  and the robust setup.
+* **cross costs**: every profile driving every profile's optimal setup and the robust one.
 
 The objective is :func:`diffveh.sim.costs.objective` (lap time + 10 s/m RMS offset + 1000 x the
 track-limit penalty), the same as ``diffveh optimise``. A lap that leaves the track, spins or
@@ -30,9 +27,8 @@ what a profile is and does not choose:
     >>> len(NAMES) == len(LEVERS) + len(GAINS) + len(FIXED), FIXED[0]
     (True, 'reaction_delay_s')
 
-The base car is the ``understeer`` preset: every profile completes the thesis course on it
-(the novice spins the ``default`` and ``oversteer`` presets, docs/driver.md), and an
-optimisation needs a valid lap to start from.
+The base car is the ``understeer`` preset: every profile completes the thesis course on it (the
+novice spins ``default`` and ``oversteer``, docs/driver.md); an optimisation needs a valid start.
 """
 
 from __future__ import annotations
@@ -247,16 +243,11 @@ class Study:
             [[levers[n] for n in LEVERS], [gains[n] for n in GAINS], self.fixed[i]]
         )
 
-    def laps(self, xs, size: int | None = None):
-        """Costs and lap figures of many parameter vectors, one batch.
-
-        ``size``: pad the batch to this many laps (repeating the last vector; the extra laps
-        are dropped) so that batches of different lengths share one compiled program.
-        """
-        xs = np.asarray(xs)
+    def laps(self, xs, size: int = 0):
+        """Costs and lap figures of many parameter vectors, one batch (padded to ``size`` by
+        repeating the last vector, the extra laps dropped: one program for both sizes)."""
         n = len(xs)
-        if size is not None and size > n:
-            xs = np.concatenate([xs, np.repeat(xs[-1:], size - n, axis=0)])
+        xs = np.asarray(list(xs) + [xs[-1]] * max(size - n, 0))
         c, aux = jax.block_until_ready(self.evaluate(jnp.asarray(xs)))
         c, aux = c[:n], {k: v[:n] for k, v in aux.items()}
         ok = _valid(aux)
@@ -323,8 +314,7 @@ def run_study(
     i_share = LEVERS.index("roll_front_share")
     lo, hi = study.moving.lo[i_share], study.moving.hi[i_share]
     shares = np.linspace(lo, hi, grid)
-    # the brute-force grid and the cross costs (setups x profiles: each profile's own, the
-    # base, the robust) as batches of one size: one compiled lap batch for both
+    # the brute-force grid and the cross costs (own, base, robust setups) as one batch size
     batch = max(len(profiles) * grid, len(profiles) * (len(profiles) + 2))
     rows = []
     for i, b in enumerate(best):
