@@ -224,6 +224,34 @@ def test_ctrl_c_stops_a_long_lap_within_two_seconds_and_keeps_it(tmp_path):
     assert _strict((tmp_path / "r" / "lap.json").read_text())["status"] == "interrupted"
 
 
+def test_ctrl_c_raised_where_python_ignores_it_still_stops(tmp_path):
+    """A Ctrl-C whose KeyboardInterrupt lands in a garbage-collection callback (as JAX's
+    runs in the main thread while it compiles) is ignored by Python; the watchdog ends the
+    process anyway (seen in CI: the lap went on and printed its result)."""
+    script = tmp_path / "swallow.py"
+    script.write_text(
+        "import gc, signal, time\n"
+        "from diffveh.cli.interrupt import watchdog\n"
+        "def cb(phase, info):\n"
+        "    if phase == 'start' and not fired:\n"
+        "        fired.append(1)\n"
+        "        signal.raise_signal(signal.SIGINT)\n"
+        "        sum(range(1000))  # the handler runs here, inside the callback\n"
+        "fired = []\n"
+        "with watchdog():\n"
+        "    gc.callbacks.append(cb)\n"
+        "    gc.collect()\n"
+        "    gc.callbacks.remove(cb)\n"
+        "    time.sleep(3.0)\n"
+        "    print('finished')\n"
+    )
+    t0 = time.monotonic()
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 130, p.stderr
+    assert "finished" not in p.stdout and "interrupted" in p.stderr
+    assert time.monotonic() - t0 < 30.0  # not the 3 s sleep after a long import: it stopped
+
+
 @pytest.mark.slow
 def test_ctrl_c_while_compiling_stops_within_two_seconds():
     cmd = [sys.executable, "-m", "diffveh.cli", "lap", "--track", "windsor_f463", "--json"]

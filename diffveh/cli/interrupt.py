@@ -7,7 +7,8 @@ chunked (:mod:`diffveh.sim.chunked`), so the interrupt lands within a chunk and 
 is kept; for the rest (compiling, a step that cannot be chunked) a watchdog thread learns of
 the signal at once through :func:`signal.set_wakeup_fd` and, if the main thread has not
 answered within :data:`GRACE_S`, ends the process with exit status 130. A second Ctrl-C
-ends it at once.
+ends it at once. An interrupt raised where Python ignores exceptions (JAX's garbage
+collection callback runs in the main thread while it compiles) ends it at once too.
 """
 
 from __future__ import annotations
@@ -79,6 +80,16 @@ def watchdog():
                 return
             _exit("interrupted (could not finish writing in time)")
 
+    def unraisable(info):
+        # the handler's KeyboardInterrupt raised where Python ignores exceptions (a garbage
+        # collection callback, as XLA registers one, or a __del__): the main thread will
+        # not unwind, and the command would go on as if Ctrl-C had not been pressed
+        if isinstance(info.exc_value, KeyboardInterrupt) and watch.answered.is_set():
+            _exit("interrupted (stopped inside a computation; nothing to keep)")
+        old_unraisable(info)
+
+    old_unraisable = sys.unraisablehook
+    sys.unraisablehook = unraisable
     old_handler = signal.signal(signal.SIGINT, handler)
     old_fd = signal.set_wakeup_fd(wsock.fileno(), warn_on_full_buffer=False)
     thread = threading.Thread(target=watcher, name="diffveh-ctrl-c", daemon=True)
@@ -91,6 +102,7 @@ def watchdog():
             wsock.send(b"\0")  # wake the watcher now (not a signal number it acts on)
         signal.set_wakeup_fd(old_fd)
         signal.signal(signal.SIGINT, old_handler)
+        sys.unraisablehook = old_unraisable
         thread.join(timeout=1.0)
         rsock.close()
         wsock.close()
