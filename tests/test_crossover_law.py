@@ -141,19 +141,28 @@ def test_schedule_is_the_design_at_its_speeds_and_interpolates_between(car):
 @pytest.mark.slow
 def test_design_gradients_match_finite_differences(car):
     """d(omega, kp)/d(delay, lag, believed mass) through both root searches (the implicit
-    Newton step), forward and reverse mode against central differences."""
-    d, _ = _model(car)
+    Newton step): forward and reverse mode against central differences (compiled: eager,
+    the bisections run op by op)."""
+    d, im0 = _model(car)
+    im0 = _floats(im0)
 
     def gains(x):
         dd = dataclasses.replace(d, reaction_delay_s=x[0], steer_lag_s=x[1])
-        im = drv.internal_model(car, dataclasses.replace(d.multipliers, mass=x[2]))
-        g = design(dd, im, 27.0)
+        # a believed-mass multiplier x[2]: the believed mass and yaw inertia scale with it
+        im = dataclasses.replace(im0, mass=im0.mass * x[2], yaw_inertia=im0.yaw_inertia * x[2])
+        g = drv.crossover_gains(dd, im, 27.0)
         return jnp.stack([g.omega, g.kp])
 
-    x0 = jnp.array([0.1, 0.05, 1.1])
-    jax.test_util.check_grads(
-        jax.jit(gains), (x0,), order=1, modes=("fwd", "rev"), eps=1e-6, rtol=1e-4
-    )
+    x0 = jnp.array([0.1, 0.05, 1.1])  # (the internal model is not differentiated here)
+    fwd = np.asarray(jax.jit(jax.jacfwd(gains))(x0))
+    rev = np.asarray(jax.jit(jax.jacrev(gains))(x0))
+    np.testing.assert_allclose(fwd, rev, rtol=1e-10, atol=1e-12)
+    f, h = jax.jit(gains), 1e-6
+    for i in range(3):
+        e = jnp.zeros(3).at[i].set(h)
+        fd = (np.asarray(f(x0 + e)) - np.asarray(f(x0 - e))) / (2 * h)
+        np.testing.assert_allclose(fwd[:, i], fd, rtol=1e-5, atol=1e-8)
+    assert np.all(fwd[:, 0] < 0)  # more delay: lower gains
 
 
 def test_crossover_law_steers_back_to_the_line_and_jits(car):

@@ -587,27 +587,29 @@ class CrossoverDesign:
     tau_e: jax.Array
 
 
-def _root_log(f):
-    """The first crossing of ``f(log w)`` from positive to negative in log w in [-3, 5]
-    (bisection, :data:`CROSSOVER_BISECTION_STEPS`), or 5 where ``f`` stays positive.
+def _root_log(f, params):
+    """The first crossing of ``f(log w, params)`` from positive to negative in log w in
+    [-3, 5] (bisection, :data:`CROSSOVER_BISECTION_STEPS`), or 5 where ``f`` stays positive.
 
-    The bisection is a constant for the derivatives; one Newton step from it,
-    ``x - f(x) / f'(x)``, gives the root's derivatives w.r.t. everything ``f`` depends on
-    (the implicit-function theorem) and moves its value by ~1e-11.
+    The bisection runs on ``stop_gradient(params)``: it is a constant for the derivatives
+    (and is not differentiated); one Newton step from it, ``x - f(x) / f'(x)``, gives the
+    root's derivatives w.r.t. ``params`` (the implicit-function theorem) and moves its value
+    by ~1e-11.
     """
     lo, hi = -3.0, 5.0
+    fixed = jax.lax.stop_gradient(params)
 
     def halve(_, bracket):
         a, b = bracket
         mid = 0.5 * (a + b)
-        pos = f(mid) > 0.0
+        pos = f(mid, fixed) > 0.0
         return jnp.where(pos, mid, a), jnp.where(pos, b, mid)
 
-    zero = jnp.zeros_like(f(jnp.asarray(lo)))
+    zero = jnp.zeros_like(f(jnp.asarray(lo), fixed))
     a, b = jax.lax.fori_loop(0, CROSSOVER_BISECTION_STEPS, halve, (zero + lo, zero + hi))
-    x = jax.lax.stop_gradient(0.5 * (a + b))
-    y, slope = jax.jvp(f, (x,), (jnp.ones_like(x),))
-    no_root = jax.lax.stop_gradient(f(jnp.asarray(hi)) > 0.0)
+    x = 0.5 * (a + b)
+    y, slope = jax.jvp(lambda x_: f(x_, params), (x,), (jnp.ones_like(x),))
+    no_root = f(jnp.asarray(hi), fixed) > 0.0
     safe_slope = jnp.where(no_root, -1.0, smooth_min(slope, -1e-6, 1e-7))
     return jnp.where(no_root, hi, x - jnp.where(no_root, 0.0, y) / safe_slope)
 
@@ -642,53 +644,62 @@ def crossover_gains(driver: DriverParams, model: InternalModel, u) -> CrossoverD
     n1, n2, d1, d2, t_r = _single_track(model, us)
     t_s = model.relaxation_length / us
     lb = model.a + model.b + model.understeer_gradient() * us * us
-    # steady-state gains: a_y / (u^2 delta) and r / (u delta) of the believed car
-    g_a = 1.0 / (
-        model.a
-        + model.b
-        + (model.understeer_gradient() - model.mass * model.roll_steer * model.understeer_scale)
-        * us
-        * us
-    )
-    g_r = g_a
-
-    def den(w):  # 1 + d1 s + d2 s^2 at s = jw: magnitude and phase
-        return jnp.hypot(1.0 - d2 * w * w, d1 * w), safe_atan2(d1 * w, 1.0 - d2 * w * w)
-
-    def actuation(w):  # A(jw): magnitude and phase
-        mag = 1.0 / jnp.sqrt((1.0 + (w * lag) ** 2) * (1.0 + (w * t_s) ** 2))
-        return mag, -w * tau - jnp.arctan(w * lag) - jnp.arctan(w * t_s)
-
-    def inner(w):  # A G_r (j w) / u: magnitude and phase
-        dm, dp = den(w)
-        am, ap = actuation(w)
-        return am * g_r * jnp.hypot(1.0, t_r * w) / dm, ap + jnp.arctan(t_r * w) - dp
-
+    # steady-state gain of the single-track model (no roll steer): a_y / (u^2 delta) =
+    # r / (u delta) = 1 / (L + K u^2), K its tyres' understeer gradient
+    wheelbase = model.a + model.b
+    k_tyres = model.mass / wheelbase * (model.b / model.c_front - model.a / model.c_rear)
+    gain = 1.0 / (wheelbase + k_tyres * us * us)
+    p = dict(xi=xi, tau=tau, lag=lag, pm=pm, n1=n1, n2=n2, d1=d1, d2=d2, t_r=t_r, t_s=t_s)
+    p.update(lb=lb, g_a=gain, g_r=gain)
     tau_e = tau + lag + t_s + vehicle_delay(model, us)
-    omega_i = jnp.exp(_root_log(lambda x: inner(jnp.exp(x))[1] + jnp.pi - pm))
-    kp = smooth_min(1.0 / inner(omega_i)[0], driver.kp, 0.05)
+    omega_i = jnp.exp(_root_log(_inner_margin, p))
+    p["kp"] = smooth_min(1.0 / _inner(omega_i, p)[0], driver.kp, 0.05)
+    omega_c = jnp.exp(_root_log(_outer_margin, p))
+    omega = smooth_min(_omega_of(omega_c, p), driver.omega, 0.05)
+    return CrossoverDesign(omega_c=omega_c, omega=omega, kp=p["kp"], omega_i=omega_i, tau_e=tau_e)
 
-    def closed(w):  # H(jw): magnitude and phase
-        im_, ip = inner(w)
-        li_re, li_im = kp * im_ * jnp.cos(ip), kp * im_ * jnp.sin(ip)
-        dm, dp = den(w)
-        am, ap = actuation(w)
-        num_m = jnp.hypot(1.0 - n2 * w * w, n1 * w)
-        num_p = safe_atan2(n1 * w, 1.0 - n2 * w * w)
-        mag = am * g_a * num_m / dm * (lb + kp) / jnp.hypot(1.0 + li_re, li_im)
-        return mag, ap + num_p - dp - safe_atan2(li_im, 1.0 + li_re)
 
-    def omega_of(w):
-        hm = closed(w)[0]
-        return w * jnp.sqrt(jnp.sqrt(4.0 * xi**4 + 1.0 / (hm * hm)) - 2.0 * xi * xi)
+# The crossover design's frequency responses at s = jw, as (magnitude, phase), of the
+# parameters ``p`` of crossover_gains.
+def _den(w, p):  # 1 + d1 s + d2 s^2
+    re, im = 1.0 - p["d2"] * w * w, p["d1"] * w
+    return jnp.hypot(re, im), safe_atan2(im, re)
 
-    def margin(x):
-        w = jnp.exp(x)
-        return jnp.arctan(2.0 * xi * w / omega_of(w)) + closed(w)[1] - pm
 
-    omega_c = jnp.exp(_root_log(margin))
-    omega = smooth_min(omega_of(omega_c), driver.omega, 0.05)
-    return CrossoverDesign(omega_c=omega_c, omega=omega, kp=kp, omega_i=omega_i, tau_e=tau_e)
+def _actuation(w, p):  # A(s): delay, steering lag, tyre lag
+    mag = 1.0 / jnp.sqrt((1.0 + (w * p["lag"]) ** 2) * (1.0 + (w * p["t_s"]) ** 2))
+    return mag, -w * p["tau"] - jnp.arctan(w * p["lag"]) - jnp.arctan(w * p["t_s"])
+
+
+def _inner(w, p):  # A G_r / u: the curvature loop per unit K_p
+    dm, dp = _den(w, p)
+    am, ap = _actuation(w, p)
+    return am * p["g_r"] * jnp.hypot(1.0, p["t_r"] * w) / dm, ap + jnp.arctan(p["t_r"] * w) - dp
+
+
+def _inner_margin(x, p):  # phase above -pi + margin of the curvature loop at w = exp(x)
+    return _inner(jnp.exp(x), p)[1] + jnp.pi - p["pm"]
+
+
+def _closed(w, p):  # H = kappa_car / kappa_ref through the closed curvature loop
+    im_, ip = _inner(w, p)
+    li_re, li_im = p["kp"] * im_ * jnp.cos(ip), p["kp"] * im_ * jnp.sin(ip)
+    dm, dp = _den(w, p)
+    am, ap = _actuation(w, p)
+    n_re, n_im = 1.0 - p["n2"] * w * w, p["n1"] * w
+    mag = am * p["g_a"] * jnp.hypot(n_re, n_im) / dm * (p["lb"] + p["kp"])
+    mag = mag / jnp.hypot(1.0 + li_re, li_im)
+    return mag, ap + safe_atan2(n_im, n_re) - dp - safe_atan2(li_im, 1.0 + li_re)
+
+
+def _omega_of(w, p):  # the omega that puts |L_o(j w)| = 1
+    hm, xi = _closed(w, p)[0], p["xi"]
+    return w * jnp.sqrt(jnp.sqrt(4.0 * xi**4 + 1.0 / (hm * hm)) - 2.0 * xi * xi)
+
+
+def _outer_margin(x, p):  # phase above -pi + margin of the offset loop at w = exp(x)
+    w = jnp.exp(x)
+    return jnp.arctan(2.0 * p["xi"] * w / _omega_of(w, p)) + _closed(w, p)[1] - p["pm"]
 
 
 def gain_schedule(driver: DriverParams, model: InternalModel) -> GainSchedule:
