@@ -213,8 +213,14 @@ class InternalModel:
     def understeer_gradient(self):
         """() [rad per m/s^2] ``K_us,int = (m / L)(b / C_f - a / C_r) + roll steer``, the
         linear model's (:func:`diffveh.model.bicycle.understeer_gradient`), times the scale."""
-        tyres = self.mass / (self.a + self.b) * (self.b / self.c_front - self.a / self.c_rear)
-        return (tyres + self.mass * self.roll_steer) * self.understeer_scale
+        return (
+            self.tyre_understeer_gradient() + self.mass * self.roll_steer
+        ) * self.understeer_scale
+
+    def tyre_understeer_gradient(self):
+        """() [rad per m/s^2] the tyres' part ``(m / L)(b / C_f - a / C_r)`` alone (no roll
+        steer, no scale): the single-track model's."""
+        return self.mass / (self.a + self.b) * (self.b / self.c_front - self.a / self.c_rear)
 
 
 @jax.tree_util.register_dataclass
@@ -643,14 +649,13 @@ def crossover_gains(driver: DriverParams, model: InternalModel, u) -> CrossoverD
     us = _design_speed(u)
     n1, n2, d1, d2, t_r = _single_track(model, us)
     t_s = model.relaxation_length / us
-    lb = model.a + model.b + model.understeer_gradient() * us * us
+    wheelbase = model.a + model.b
+    lb = wheelbase + model.understeer_gradient() * us * us
     # steady-state gain of the single-track model (no roll steer): a_y / (u^2 delta) =
     # r / (u delta) = 1 / (L + K u^2), K its tyres' understeer gradient
-    wheelbase = model.a + model.b
-    k_tyres = model.mass / wheelbase * (model.b / model.c_front - model.a / model.c_rear)
-    gain = 1.0 / (wheelbase + k_tyres * us * us)
+    gain = 1.0 / (wheelbase + model.tyre_understeer_gradient() * us * us)
     p = dict(xi=xi, tau=tau, lag=lag, pm=pm, n1=n1, n2=n2, d1=d1, d2=d2, t_r=t_r, t_s=t_s)
-    p.update(lb=lb, g_a=gain, g_r=gain)
+    p.update(lb=lb, gain=gain)
     tau_e = tau + lag + t_s + vehicle_delay(model, us)
     omega_i = jnp.exp(_root_log(_inner_margin, p))
     p["kp"] = smooth_min(1.0 / _inner(omega_i, p)[0], driver.kp, 0.05)
@@ -674,7 +679,7 @@ def _actuation(w, p):  # A(s): delay, steering lag, tyre lag
 def _inner(w, p):  # A G_r / u: the curvature loop per unit K_p
     dm, dp = _den(w, p)
     am, ap = _actuation(w, p)
-    return am * p["g_r"] * jnp.hypot(1.0, p["t_r"] * w) / dm, ap + jnp.arctan(p["t_r"] * w) - dp
+    return am * p["gain"] * jnp.hypot(1.0, p["t_r"] * w) / dm, ap + jnp.arctan(p["t_r"] * w) - dp
 
 
 def _inner_margin(x, p):  # phase above -pi + margin of the curvature loop at w = exp(x)
@@ -687,7 +692,7 @@ def _closed(w, p):  # H = kappa_car / kappa_ref through the closed curvature loo
     dm, dp = _den(w, p)
     am, ap = _actuation(w, p)
     n_re, n_im = 1.0 - p["n2"] * w * w, p["n1"] * w
-    mag = am * p["g_a"] * jnp.hypot(n_re, n_im) / dm * (p["lb"] + p["kp"])
+    mag = am * p["gain"] * jnp.hypot(n_re, n_im) / dm * (p["lb"] + p["kp"])
     mag = mag / jnp.hypot(1.0 + li_re, li_im)
     return mag, ap + safe_atan2(n_im, n_re) - dp - safe_atan2(li_im, 1.0 + li_re)
 
