@@ -92,6 +92,9 @@ def driver_summary(args, drv) -> dict:
         "driver_skill": float(drv.multipliers.mass),
         "reaction_delay_s": float(drv.reaction_delay_s),
         "steer_lag_s": float(drv.steer_lag_s),
+        "steer_noise_rad": float(drv.steer_noise_rad),
+        "pedal_noise": float(drv.pedal_noise),
+        "noise_seed": int(drv.noise_seed),
         "speed_law": drv.speed_law,
     }
 

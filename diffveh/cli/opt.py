@@ -187,7 +187,21 @@ def register(subparsers) -> None:
         choices=["float32", "float64"],
         help="arithmetic of the batch (default float32: the same laps within 1 ms and 1 mm)",
     )
-    p.add_argument("--json", action="store_true", help="print a JSON list, one object per lap")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        metavar="N",
+        help="drive every setup with N realisations of the driver's noise (seeds 0..N-1, one "
+        "batch) and report per setup the probability of a valid lap and the mean / 90th "
+        "percentile cost; needs a driver with noise (expert, average, novice)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print a JSON list, one object per lap (with --seeds: one per setup, its laps "
+        "under 'laps')",
+    )
     p.add_argument("--plot", metavar="FILE", help="lap time / peak offset figure (.png/.pdf/.svg)")
     add_run_size_args(p)
     add_limit_args(p)
@@ -256,9 +270,11 @@ def run_sweep(args) -> int:
     from diffveh.sim import batch, chunked, simulate
     from diffveh.sim.simulate import SimConfig
 
-    if not args.param and "," not in str(args.driver_skill or ""):
+    seeds = getattr(args, "seeds", None)
+    if not args.param and "," not in str(args.driver_skill or "") and seeds is None:
         raise ValueError(
-            "--param: give at least one NAME=LO:HI:N (or several driver skills to sweep)"
+            "--param: give at least one NAME=LO:HI:N (or several driver skills to sweep, or "
+            "--seeds N)"
         )
     grid = {}
     for spec in args.param:
@@ -277,6 +293,8 @@ def run_sweep(args) -> int:
         else [float(base_driver.multipliers.mass)]
     )
     grid = batch.check_grid(grid, car)
+    if seeds is not None:
+        grid = batch.seed_grid(grid, seeds, base_driver)
     limits = limits_from_args(args)
     check_time_step(args.dt)
     config = SimConfig(dt=args.dt, method=args.method, record_every=50)
@@ -320,10 +338,12 @@ def run_sweep(args) -> int:
         r["dtype"] = args.dtype
     names = list(grid)
     plot_file = None
-    if args.plot and rows[0]["status"] != "interrupted":
+    interrupted = bool(rows) and rows[0]["status"] == "interrupted"
+    if seeds is not None and not interrupted:
+        return _report_seeds(args, rows, names, raw.name)
+    if args.plot and not interrupted:
         title = f"{raw.name}, {args.vehicle}: sweep of {', '.join(names) or 'driver skill'}"
         plot_file = save_figure(plot_sweep.sweep_figure(rows, names, title), args.plot)
-    interrupted = bool(rows) and rows[0]["status"] == "interrupted"
     if args.json:
         print(output.dumps(rows))
     else:
@@ -350,6 +370,50 @@ def run_sweep(args) -> int:
     if plot_file:
         print(f"wrote {plot_file}", file=sys.stderr if args.json else sys.stdout)
     return 130 if interrupted else 0
+
+
+def _report_seeds(args, rows, names, track_name) -> int:
+    """``sweep --seeds``: one line (``--json``: one object) per setup, the distribution over
+    the seeds (:func:`diffveh.sim.batch.seed_statistics`)."""
+    from diffveh.io import output
+    from diffveh.plot import sweep as plot_sweep
+    from diffveh.sim import batch
+
+    setups = batch.seed_statistics(rows, names)
+    cols = [n for n in names if n != batch.SEED_NAME] + ["driver_skill"]
+    plot_file = None
+    if args.plot:
+        title = f"{track_name}, {args.vehicle}, {args.driver}: {args.seeds} seeds per setup"
+        fig = plot_sweep.seeds_figure(setups, cols[:-1], title)
+        plot_file = output.save_figure(fig, args.plot)
+    if args.json:
+        print(output.dumps(setups))
+    else:
+        head = " ".join(f"{c:>16}" for c in cols)
+        print(
+            f"{head} {'P(valid)':>8} {'cost mean':>10} {'cost p90':>10} "
+            f"{'lap mean [s]':>12} {'lap p90 [s]':>11} {'RMS [m]':>8}"
+        )
+
+        def num(x, fmt):
+            return "-" if x is None else format(x, fmt)
+
+        for st in setups:
+            vals = " ".join(f"{st[c]:>16.5g}" for c in cols)
+            print(
+                f"{vals} {st['p_valid']:>8.2f} {num(st['cost_mean'], '10.3f')} "
+                f"{num(st['cost_p90'], '10.3f')} {num(st['lap_time_mean_s'], '12.3f')} "
+                f"{num(st['lap_time_p90_s'], '11.3f')} {num(st['rms_offset_mean_m'], '8.4f')}"
+            )
+        best = min(setups, key=lambda st: st["cost_mean"] if st["cost_mean"] is not None else 1e300)
+        where = ", ".join(f"{c} = {best[c]:g}" for c in cols)
+        print(
+            f"lowest mean cost: {best['cost_mean']} at {where} "
+            f"(P(valid) {best['p_valid']:.2f} over {best['seeds']} seeds)"
+        )
+    if plot_file:
+        print(f"wrote {plot_file}", file=sys.stderr if args.json else sys.stdout)
+    return 0
 
 
 # ------------------------------------------------------------------------------ optimise

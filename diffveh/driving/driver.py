@@ -125,6 +125,18 @@ MAX_REACTION_DELAY_S = 0.4
 DEFAULT_PHASE_MARGIN_RAD = math.radians(45.0)
 
 
+#: [s] shortest noise correlation time: five knots of the noise sequence (:data:`NOISE_KNOT_S`).
+MIN_NOISE_TIME_S = 0.05
+#: Largest noise seed: a whole number a float32 leaf still holds exactly (2^24).
+MAX_NOISE_SEED = float(2**24)
+#: [s] spacing of the noise sequence's knots (100 Hz; the steer is linearly interpolated
+#: between them: :func:`noise_at`).
+NOISE_KNOT_S = 0.01
+#: [s] default correlation time of the driver noise (module docstring, "Noise").
+DEFAULT_NOISE_TIME_S = 0.1
+#: The root key the driver noise is drawn from (``fold_in`` of the seed).
+NOISE_ROOT_KEY = 20200
+
 #: Range of every internal-model multiplier.
 MULTIPLIER_BOUNDS = (0.25, 4.0)
 
@@ -249,6 +261,13 @@ class DriverParams:
             (:func:`slip_control`).
         phase_margin: () [rad] ``"crossover"`` law: the phase margin its offset loop keeps
             against the driver's effective delay (:func:`crossover_gains`).
+        steer_noise_rad: () [rad] standard deviation of the driver's steering noise at the
+            road wheels (:func:`noise_sequence`; 0 = none).
+        pedal_noise: () [-] standard deviation of the pedal noise, in pedal travel, added to
+            the speed law's demand before its saturation (0 = none).
+        noise_time_s: () [s] correlation time of both noises (first-order, Ornstein-Uhlenbeck).
+        noise_seed: () [-] which realisation of the noise: a whole number stored as a float
+            (so the driver stays a pytree of floats and a batch can ``vmap`` over seeds).
         multipliers: the :class:`ModelMultipliers` of the driver's internal model.
         law: static; one of :data:`LAWS`.
         speed_law: static; one of :data:`SPEED_LAWS`.
@@ -270,6 +289,12 @@ class DriverParams:
     speed_lead_s: float = param("s", 0.0, 1.0, "feedforward speed law lead time")
     slip_limit: float = param("-", 0.3, 3.0, "slip-control onset / peak slip ratio")
     phase_margin: float = param("rad", 0.1, 1.2, "crossover law: phase margin of the offset loop")
+    steer_noise_rad: float = param("rad", 0.0, 0.05, "std of the road-wheel steering noise")
+    pedal_noise: float = param("-", 0.0, 0.5, "std of the pedal noise")
+    noise_time_s: float = param(
+        "s", MIN_NOISE_TIME_S, 2.0, "correlation time of the steering and pedal noise"
+    )
+    noise_seed: float = param("-", 0.0, MAX_NOISE_SEED, "seed of the noise (a whole number)")
     multipliers: ModelMultipliers
     law: str = dataclasses.field(default=DEFAULT_LAW, metadata={"static": True})
     speed_law: str = dataclasses.field(default=DEFAULT_SPEED_LAW, metadata={"static": True})
@@ -320,12 +345,16 @@ PROFILES = {
     "machine": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0},
     "limit": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0, "speed_law": "feedforward"},
     "expert": {
+        "steer_noise_rad": 0.001,
+        "pedal_noise": 0.02,
         "reaction_delay_s": 0.10,
         "steer_lag_s": 0.05,
         "aggression": 0.95,
         "gains": {"heilmeier": {"xi": 0.6, "omega": 3.0, "kp": 2.0}},
     },
     "average": {
+        "steer_noise_rad": 0.002,
+        "pedal_noise": 0.04,
         "reaction_delay_s": 0.20,
         "steer_lag_s": 0.10,
         "aggression": 0.85,
@@ -333,6 +362,8 @@ PROFILES = {
         "gains": {"heilmeier": {"xi": 0.8, "omega": 1.0, "kp": 1.0}},
     },
     "novice": {
+        "steer_noise_rad": 0.003,
+        "pedal_noise": 0.06,
         "reaction_delay_s": 0.30,
         "steer_lag_s": 0.15,
         "aggression": 0.75,
@@ -475,6 +506,10 @@ def make_driver(
         "speed_lead_s": 0.0,
         "slip_limit": 0.9,
         "phase_margin": DEFAULT_PHASE_MARGIN_RAD,
+        "steer_noise_rad": 0.0,
+        "pedal_noise": 0.0,
+        "noise_time_s": DEFAULT_NOISE_TIME_S,
+        "noise_seed": 0.0,
     }
     unknown = set(gains) - set(values)
     if unknown:
@@ -496,6 +531,9 @@ def validate(driver: DriverParams, where: str = "driver") -> DriverParams:
         val = float(getattr(driver, name))
         if not (lo <= val <= hi):
             raise ValueError(f"{where}: {name} = {val} is outside its range [{lo}, {hi}]")
+    seed = float(driver.noise_seed)
+    if seed != math.floor(seed):
+        raise ValueError(f"{where}: noise_seed = {seed} is not a whole number")
     lo, hi = MULTIPLIER_BOUNDS
     for name in MULTIPLIER_KEYS:
         val = float(getattr(driver.multipliers, name))
@@ -736,7 +774,9 @@ def scheduled_gains(driver: DriverParams, model: InternalModel, u):
     )
 
 
-def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, kappa_target):
+def lateral_control(
+    driver: DriverParams, model: InternalModel, d, dpsi, u, r, kappa_target, noise=0.0
+):
     """Road-wheel steer command [rad] of the driver's law (module docstring), before the
     human delay and lag.
 
@@ -748,6 +788,9 @@ def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, k
         u: [m/s] forward speed.
         r: [rad/s] yaw rate.
         kappa_target: [1/m] previewed target curvature.
+        noise: [rad] the driver's steering noise, added to the law's command before the
+            steering limit (so a noisy driver still cannot steer beyond the lock) and so
+            before the delay (a delayed stationary noise is the same noise).
 
     Returns:
         steer [rad], smoothly limited to ``max_steer``.
@@ -772,7 +815,7 @@ def lateral_control(driver: DriverParams, model: InternalModel, d, dpsi, u, r, k
         delta = (wheelbase + k_us * us**2) * kappa_ref + kp * (kappa_ref - r / us)
     else:  # "eom": the Windsor simulator's law; its lag is the steering-lag stage
         delta = wheelbase * kappa_target - EOM_HEADING_GAIN * dpsi - EOM_OFFSET_GAIN * d
-    return driver.max_steer * jnp.tanh(delta / driver.max_steer)
+    return driver.max_steer * jnp.tanh((delta + noise) / driver.max_steer)
 
 
 def history_length(dt: float) -> int:
@@ -809,8 +852,68 @@ def human_steer(driver: DriverParams, state: DriverState, command, dt: float):
     return steer, DriverState(history=history, steer=steer)
 
 
+def noise_knots(t_budget: float) -> int:
+    """Static number of knots of a lap's noise sequence: its time budget ``t_budget`` [s]
+    at :data:`NOISE_KNOT_S`, plus the interpolation's second point."""
+    return math.ceil(t_budget / NOISE_KNOT_S - 1e-9) + 2
+
+
+def noise_sequence(driver: DriverParams, n_knots: int):
+    """(n_knots, 2) [-] the driver's noise at the knots ``k NOISE_KNOT_S``: unit-variance,
+    first-order (Ornstein-Uhlenbeck) processes of correlation time ``noise_time_s``, column 0
+    for the steering, 1 for the pedal (scaled by ``steer_noise_rad``, ``pedal_noise`` where
+    they are used). Exact discretisation, ``x_{k+1} = a x_k + sqrt(1 - a^2) w_k`` with
+    ``a = exp(-NOISE_KNOT_S / T)`` and the first knot drawn from the stationary law, so the
+    noise is stationary from the start. The white samples ``w`` depend on ``noise_seed``
+    alone (``fold_in`` of the seed into :data:`NOISE_ROOT_KEY`, drawn in float32): two drivers
+    with the same seed meet the same noise whatever else differs (the lap's dtype included),
+    and a batch over seeds is a ``vmap``.
+
+    Example:
+        >>> from diffveh.io.presets import default_car
+        >>> x = noise_sequence(make_driver(default_car(), noise_seed=3.0), 20001)
+        >>> x.shape, bool(abs(float(x.std()) - 1.0) < 0.1)  # unit variance (200 s, T = 0.1 s)
+        ((20001, 2), True)
+    """
+    dtype = jnp.result_type(driver.noise_time_s)
+    seed = jax.lax.stop_gradient(jnp.asarray(driver.noise_seed)).astype(jnp.uint32)
+    key = jax.random.fold_in(jax.random.PRNGKey(NOISE_ROOT_KEY), seed)
+    # drawn in float32 whatever the lap's dtype: a float32 sweep and a float64 lap of the
+    # same seed meet the same noise (to float32 rounding)
+    w = jax.random.normal(key, (n_knots, 2), jnp.float32).astype(dtype)
+    a = jnp.exp(-NOISE_KNOT_S / driver.noise_time_s)  # noise_time_s >= MIN_NOISE_TIME_S > 0
+    b = jnp.sqrt(1.0 - a * a)
+
+    def knot(x, wk):
+        x = a * x + b * wk
+        return x, x
+
+    _, rest = jax.lax.scan(knot, w[0], w[1:])
+    return jnp.concatenate([w[:1], rest])
+
+
+def noise_at(sequence, t):
+    """(2,) [-] the noise sequence (:func:`noise_sequence`) at time ``t`` [s], linearly
+    interpolated between its knots (held at the last knot past the end)."""
+    n = sequence.shape[0]
+    pos = jnp.clip(jax.lax.stop_gradient(t) / NOISE_KNOT_S, 0.0, n - 1.0)
+    k = jnp.minimum(jnp.floor(pos), n - 2.0).astype(jnp.int32)
+    frac = pos - k
+    x0 = jax.lax.dynamic_index_in_dim(sequence, k, keepdims=False)
+    x1 = jax.lax.dynamic_index_in_dim(sequence, k + 1, keepdims=False)
+    return x0 + frac * (x1 - x0)
+
+
 def feedforward_pedal(
-    driver: DriverParams, mass, v_target, a_target, u, resistance, drive_force, brake_force
+    driver: DriverParams,
+    mass,
+    v_target,
+    a_target,
+    u,
+    resistance,
+    drive_force,
+    brake_force,
+    noise=0.0,
 ):
     """Pedal t in [-1, 1] of the ``"feedforward"`` speed law.
 
@@ -829,11 +932,13 @@ def feedforward_pedal(
         resistance: [N] drag plus rolling resistance at ``u``.
         drive_force, brake_force: [N] full-throttle drive force in the current gear and
             full-pedal brake force (both > 0).
+        noise: [-] the driver's pedal noise, added before the pedal's limits (a foot on
+            the floor stays there).
     """
     force = mass * (a_target + driver.speed_kp * (v_target - u)) + resistance
     w = jax.nn.sigmoid(force / 50.0)
     pedal = force * (w / drive_force + (1.0 - w) / brake_force)
-    return smooth_clip(pedal, -1.0, 1.0, 0.02)
+    return smooth_clip(pedal + noise, -1.0, 1.0, 0.02)
 
 
 #: [-] width of the slip control's fade (normalised slip from onset to no pedal).
@@ -871,10 +976,11 @@ def reference_ahead(driver: DriverParams, track: Track, v_ref, s, u):
     return v0, (v1 * v1 - v0 * v0) / (2.0 * ds)
 
 
-def longitudinal_control(driver: DriverParams, v_target, u):
-    """Pedal t in [-1, 1]: ``tanh(k_u (v_target - u)^3)`` (thesis eq. 3.11)."""
+def longitudinal_control(driver: DriverParams, v_target, u, noise=0.0):
+    """Pedal t in [-1, 1]: ``tanh(k_u (v_target - u)^3 + noise)`` (thesis eq. 3.11; the
+    driver's pedal ``noise`` [-] added inside the saturation)."""
     e = v_target - u
-    return jnp.tanh(driver.speed_gain * e * e * e)
+    return jnp.tanh(driver.speed_gain * e * e * e + noise)
 
 
 def preview(driver: DriverParams, track: Track, v_ref, s, u, sharpness=0.2) -> Preview:

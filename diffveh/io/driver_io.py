@@ -14,6 +14,8 @@ profile named by ``profile`` (default ``"machine"``) and the law's default gains
     reaction_delay_s = 0.15
     steer_lag_s = 0.1
     preview_time_s = 0.6
+    steer_noise_deg = 0.1         # road-wheel steering noise (standard deviation)
+    noise_seed = 7                # which realisation of it
 
     [internal_model]              # multipliers on the true car's values (1.0 = exact)
     mass = 1.25
@@ -63,6 +65,10 @@ KEYS = {
     "speed_kp_per_s": ("speed_kp", 1.0, "feedforward speed law: speed-loop gain [1/s]"),
     "speed_lead_s": ("speed_lead_s", 1.0, "feedforward speed law: reference read ahead [s]"),
     "slip_limit": ("slip_limit", 1.0, "feedforward speed law: slip-control onset [-]"),
+    "steer_noise_deg": ("steer_noise_rad", math.pi / 180.0, "road-wheel steering noise std [deg]"),
+    "pedal_noise": ("pedal_noise", 1.0, "pedal noise std, in pedal travel [-]"),
+    "noise_time_s": ("noise_time_s", 1.0, "correlation time of the noise [s]"),
+    "noise_seed": ("noise_seed", 1.0, "which realisation of the noise (a whole number)"),
 }
 _STRINGS = ("profile", "law", "speed_law")
 _TABLE = "internal_model"
@@ -113,6 +119,9 @@ def driver_from_table(table: dict, car, path="driver settings", law: str | None 
         if key in table:
             lo, hi = _MAX_STEER_RANGE if field == "max_steer" else drv.BOUNDS[field]
             gains[field] = _number(path, key, table[key], lo, hi, factor)
+    seed = gains.get("noise_seed", 0.0)
+    if seed != math.floor(seed):
+        raise _bad(path, "noise_seed", "a whole number", table["noise_seed"])
     mults = table.get(_TABLE, {})
     if not isinstance(mults, dict):
         raise _bad(path, _TABLE, "a table of multipliers", mults)

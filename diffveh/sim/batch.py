@@ -52,7 +52,7 @@ from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track
 from diffveh.model import balance, envelope, vehicle
-from diffveh.sim import devices, engine, metrics, parameters, simulate
+from diffveh.sim import costs, devices, engine, metrics, parameters, simulate
 
 #: Default lap settings of a sweep: those of ``diffveh lap`` (Euler, 2 ms), coarse records;
 #: :func:`batched_laps` runs in chunks and ends with the batch's slowest lap (``early_exit``
@@ -352,8 +352,9 @@ def sweep(
     Returns:
         One dict per grid point, in batch order: ``index``, the swept values, then the keys
         of ``diffveh lap --json`` (``track``, ``length_m``, ``vehicle``, ``driver_skill``,
-        ``roll_front_share``, the :func:`~diffveh.sim.metrics.lap_summary` keys,
-        ``profile_lap_time_s``, ``dt_s``, ``method``, and the whole batch's ``compile_s`` and
+        ``roll_front_share``, the :func:`~diffveh.sim.metrics.lap_summary` keys, ``cost``
+        (the default objective, :func:`diffveh.sim.costs.objective`), ``profile_lap_time_s``,
+        ``dt_s``, ``method``, and the whole batch's ``compile_s`` and
         ``run_s``). With ``return_result``: (rows, LapResult).
     """
     grid = check_grid(grid, vehicle_params)
@@ -389,6 +390,7 @@ def sweep(
     rows = []
     share = np.asarray(extra["roll_front_share"])
     t_prof = np.asarray(extra["profile_lap_time"])
+    cost = np.asarray(jax.device_get(costs.objective(res.summary)))
     for i in range(len(sk)):
         row = {"index": i}
         for j, n in enumerate(names):
@@ -408,6 +410,9 @@ def sweep(
         row.update(metrics.lap_summary(res, index=i))
         row.update(
             {
+                # the optimiser's default objective (docs/optimisation.md): lap time (the time
+                # budget if unfinished) + 10 s/m RMS offset + 1000 /m^2 track-limit penalty
+                "cost": metrics.finite_or_none(cost[i], 4),
                 "profile_lap_time_s": round(float(t_prof[i]), 4),
                 "dt_s": config.dt,
                 "method": config.method,
@@ -420,3 +425,81 @@ def sweep(
         row["verdict"] = metrics.verdict(row)  # an interrupted lap says so
         rows.append(row)
     return (rows, res) if return_result else rows
+
+
+#: The sweep name of the driver-noise seed (``DriverParams.noise_seed``).
+SEED_NAME = "noise_seed"
+
+
+def seed_grid(grid: Mapping[str, Sequence[float]], n_seeds: int, driver: drv.DriverParams):
+    """The grid with ``n_seeds`` noise seeds (0 .. n_seeds - 1) as its last swept axis, so
+    each setup (a point of ``grid`` and a skill) is driven by ``n_seeds`` realisations of
+    the driver's noise in one batch (``ValueError`` naming ``--seeds`` if the driver has no
+    noise or ``noise_seed`` is already swept)."""
+    if isinstance(n_seeds, bool) or int(n_seeds) != n_seeds or not 1 <= n_seeds <= MAX_SEEDS:
+        raise ValueError(f"--seeds {n_seeds}: expected a whole number in [1, {MAX_SEEDS}]")
+    if SEED_NAME in grid:
+        raise ValueError(f"--seeds: {SEED_NAME} is swept by --param as well; give one of them")
+    if float(driver.steer_noise_rad) == 0.0 and float(driver.pedal_noise) == 0.0:
+        raise ValueError(
+            "--seeds: the driver has no noise (steer_noise_rad = pedal_noise = 0: every seed "
+            "gives the same lap); use a human profile (expert, average, novice) or a driver "
+            "file with steer_noise_deg / pedal_noise"
+        )
+    return {**grid, SEED_NAME: np.arange(int(n_seeds), dtype=float)}
+
+
+#: Most seeds per setup of ``diffveh sweep --seeds``.
+MAX_SEEDS = 1000
+
+
+def seed_statistics(rows: list[dict], names: Sequence[str]) -> list[dict]:
+    """Per setup (the swept values other than the seed, and the skill), the distribution over
+    the noise seeds of the rows of a :func:`sweep` over :func:`seed_grid`:
+
+    ``seeds``; ``valid_laps``, ``p_valid`` (the fraction of valid laps: completed, on track,
+    not spun, finite); ``cost_mean``, ``cost_p90`` (the mean and 90th percentile of the
+    default objective over *every* seed: an unfinished lap costs its time budget, one off
+    track its track-limit penalty); ``lap_time_mean_s``, ``lap_time_p90_s``,
+    ``rms_offset_mean_m`` over the valid laps (None without one); and ``laps``, the rows.
+    Setups in grid order.
+
+    Example:
+        >>> rows = [{"xi": 1.0, "noise_seed": s, "driver_skill": 1.0, "valid": s != 2,
+        ...          "cost": 80.0 + s, "lap_time_s": 79.0 + s, "rms_offset_m": 0.1,
+        ...          "roll_front_share": 0.5} for s in range(4)]
+        >>> st = seed_statistics(rows, ["xi", "noise_seed"])[0]
+        >>> st["p_valid"], st["cost_mean"], st["lap_time_mean_s"]
+        (0.75, 81.5, 80.3333)
+    """
+    keys = [n for n in names if n != SEED_NAME] + ["driver_skill"]
+    groups: dict = {}
+    for r in rows:
+        groups.setdefault(tuple(r[k] for k in keys), []).append(r)
+
+    def stat(values, fn, digits=4):
+        vals = np.asarray([v for v in values if v is not None], dtype=float)
+        return round(float(fn(vals)), digits) if vals.size else None
+
+    out = []
+    for key, laps in groups.items():
+        valid = [r for r in laps if r["valid"]]
+        cost = [r["cost"] for r in laps]
+        out.append(
+            {
+                **dict(zip(keys, key, strict=True)),
+                "roll_front_share": laps[0]["roll_front_share"],
+                "seeds": len(laps),
+                "valid_laps": len(valid),
+                "p_valid": round(len(valid) / len(laps), 4),
+                "cost_mean": stat(cost, np.mean),
+                "cost_p90": stat(cost, lambda v: np.percentile(v, 90.0)),
+                "lap_time_mean_s": stat([r["lap_time_s"] for r in valid], np.mean),
+                "lap_time_p90_s": stat(
+                    [r["lap_time_s"] for r in valid], lambda v: np.percentile(v, 90.0)
+                ),
+                "rms_offset_mean_m": stat([r["rms_offset_m"] for r in valid], np.mean, 5),
+                "laps": laps,
+            }
+        )
+    return out

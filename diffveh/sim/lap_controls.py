@@ -59,8 +59,13 @@ def controls(
     state: LapState,
     memory: drv.DriverState,
     config: SimConfig,
+    noise=None,
 ):
     """The driver's commands at ``state``: (Controls, steer, pedal, preview, next memory).
+
+    ``noise`` (2,) [-]: the driver's unit steering and pedal noise at this step
+    (:func:`diffveh.driving.driver.noise_at`), scaled by ``driver.steer_noise_rad`` and
+    ``driver.pedal_noise``; None: none.
 
     The law's steering command passes through the driver's reaction delay and steering lag
     (:func:`diffveh.driving.driver.human_steer`); ``model`` is the driver's internal model of the
@@ -69,8 +74,10 @@ def controls(
     step of :func:`diffveh.sim.simulate.step` calls it first.
     """
     pv = drv.preview(driver, track, v_ref, state.s, state.car.u)
+    steer_noise = 0.0 if noise is None else driver.steer_noise_rad * noise[0]
+    pedal_noise = 0.0 if noise is None else driver.pedal_noise * noise[1]
     command = drv.lateral_control(
-        driver, model, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target
+        driver, model, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target, steer_noise
     )
     steer, memory = drv.human_steer(driver, memory, command, config.dt)
     if driver.speed_law == "feedforward":
@@ -86,12 +93,12 @@ def controls(
             vehicle_params.resistance, vehicle_params.mass, state.car.u, GRAVITY_MPS2
         )
         pedal = drv.feedforward_pedal(
-            driver, mass, v_t, a_t, state.car.u, resist, drive_force, brake_force
+            driver, mass, v_t, a_t, state.car.u, resist, drive_force, brake_force, pedal_noise
         )
         pedal = drv.slip_control(driver, pedal, normalised_slip(vehicle_params, state.car), driven)
         pv = dataclasses.replace(pv, v_target=v_t)
     else:
-        pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u)
+        pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u, pedal_noise)
     ctrl = pedals.controls_from_pedals(
         vehicle_params, state.car, steer, pedal, smooth=config.smooth_gear
     )

@@ -203,8 +203,12 @@ def step(
     memory,
     guess: LoadGuess,
     config: SimConfig,
+    noise=None,
 ):
     """One time step: driver, then the vehicle model, then the integrator.
+
+    ``noise``: (2,) [-] the driver's unit noise at this step
+    (:func:`diffveh.driving.driver.noise_at`; None: none).
 
     Returns:
         (next_state, vehicle outputs at the start of the step, steer, pedal, preview,
@@ -212,7 +216,7 @@ def step(
     """
     # driver: preview the track, the law's command through delay and lag, held over the step
     ctrl, steer, pedal, pv, memory = controls(
-        vehicle_params, driver, model, track, v_ref, state, memory, config
+        vehicle_params, driver, model, track, v_ref, state, memory, config, noise
     )
     # the normal-load fixed point: a few passes from the last step's solution, or cold
     if config.jacking_passes is None:
@@ -327,11 +331,13 @@ def _edge_excess(track, s, n):
     return jnp.maximum(n - tp.w_left, -n - tp.w_right)
 
 
-def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c: LapCarry):
+def _live_step(vehicle_params, driver, ctx, track, config: SimConfig, c: LapCarry):
     """One step before the finish: (next carry, the record of its start state)."""
     st = c.state
+    t = c.i.astype(st.s.dtype) * config.dt
+    noise = drv.noise_at(ctx.noise, t)
     nxt, out, steer, pedal, pv, memory = step(
-        vehicle_params, driver, model, track, v_ref, st, c.memory, c.guess, config
+        vehicle_params, driver, ctx.model, track, ctx.v_ref, st, c.memory, c.guess, config, noise
     )
     finite = _all_finite(nxt)
     excess = _edge_excess(track, st.s, st.n)
@@ -350,7 +356,6 @@ def _live_step(vehicle_params, driver, model, track, v_ref, config: SimConfig, c
     length = track.length
     crossed = (nxt.s >= length) & (st.s < length) & finite
     frac = (length - st.s) / jnp.where(crossed, nxt.s - st.s, 1.0)
-    t = c.i.astype(st.s.dtype) * config.dt
     rec = _record(vehicle_params, c, t, out, steer, pedal, pv, excess)
     m = metrics.update(
         c.metrics,
@@ -392,10 +397,13 @@ class LapContext:
     Attributes:
         v_ref: (N,) [m/s] the reference speed profile at the track's samples.
         model: the driver's internal model of the car (fixed over the lap).
+        noise: (K, 2) [-] the driver's unit noise at the knots of
+            :func:`diffveh.driving.driver.noise_sequence` over the lap's time budget.
     """
 
     v_ref: jax.Array
     model: drv.InternalModel
+    noise: jax.Array
 
 
 def start_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps: int):
@@ -405,14 +413,16 @@ def start_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
     model = drv.with_gain_schedule(driver, drv.internal_model(vehicle_params, driver.multipliers))
     t_budget = n_steps * config.dt
     carry0 = _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget)
-    return LapContext(v_ref=v_ref, model=model), carry0
+    # the driver's noise over the whole budget (one realisation per seed)
+    noise = drv.noise_sequence(driver, drv.noise_knots(t_budget))
+    return LapContext(v_ref=v_ref, model=model, noise=noise), carry0
 
 
 def _interval(vehicle_params, driver, track, ctx: LapContext, config: SimConfig, n_steps: int):
     """One recording interval, ``(carry, k) -> (carry, record of its first step)``."""
 
     def live(c):
-        return _live_step(vehicle_params, driver, ctx.model, track, ctx.v_ref, config, c)
+        return _live_step(vehicle_params, driver, ctx, track, config, c)
 
     def one(c, _):
         return jax.lax.cond(c.done | (c.i >= n_steps), _frozen, live, c)
