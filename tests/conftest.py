@@ -41,6 +41,17 @@ def stadium(make_stadium):
 
 
 @pytest.fixture(scope="session")
+def stadium_csv(stadium, tmp_path_factory):
+    """The stadium as a track file (its processed points, 4 m to each edge): what the command
+    line's tests give ``--track``."""
+    path = tmp_path_factory.mktemp("tracks") / "stadium.csv"
+    w = np.full(stadium.n_points, 4.0)
+    rows = np.stack([np.asarray(stadium.x), np.asarray(stadium.y), w, w], axis=1)
+    np.savetxt(path, rows, delimiter=",", header="x_m,y_m,w_tr_right_m,w_tr_left_m", fmt="%.6f")
+    return path
+
+
+@pytest.fixture(scope="session")
 def default_car():
     """The default preset."""
     return diffveh.get_preset("default")

@@ -181,3 +181,37 @@ def test_a_batch_over_seeds(default_car, stadium, stadium_sweep):
     assert setups[0]["cost_p90"] == pytest.approx(setups[0]["cost_mean"])
     assert setups[1]["cost_mean"] == pytest.approx(np.mean([r["cost"] for r in rows[4:]]), abs=1e-3)
     assert ref_rows[0]["valid"]
+
+
+def test_cli_seeds_needs_a_driver_with_noise(capsys):
+    from diffveh.cli import main
+
+    assert main(["sweep", "--track", "windsor_f463", "--seeds", "4"]) == 2
+    assert "--seeds: the driver has no noise" in capsys.readouterr().err
+    argv = ["sweep", "--track", "windsor_f463", "--driver", "novice", "--seeds", "0"]
+    assert main(argv) == 2
+    assert "--seeds 0: expected a whole number" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_cli_sweep_seeds_end_to_end(tmp_path, capsys, stadium_csv):
+    """``diffveh sweep --seeds 2`` on a stadium file: 2 setups x 2 seeds (the 4-lap program
+    of test_optimise's end-to-end sweep), strict JSON with one object per setup."""
+    import json
+
+    from diffveh.cli import main
+
+    argv = ["sweep", "--track", str(stadium_csv), "--driver", "novice", "--param",
+            "roll_front_share=0.4:0.6:2", "--seeds", "2", "--v-max", "30", "--json",
+            "--plot", str(tmp_path / "seeds.png")]  # fmt: skip
+    assert main(argv) == 0
+    setups = json.loads(capsys.readouterr().out, parse_constant=lambda c: 1 / 0)
+    assert [s["roll_front_share"] for s in setups] == [0.4, 0.6]
+    for s in setups:
+        assert s["seeds"] == 2 and [r["noise_seed"] for r in s["laps"]] == [0.0, 1.0]
+        assert s["p_valid"] == sum(r["valid"] for r in s["laps"]) / 2
+        costs = [r["cost"] for r in s["laps"]]
+        assert s["cost_mean"] == pytest.approx(np.mean(costs), abs=1e-3)
+        assert min(costs) <= s["cost_p90"] <= max(costs)
+        assert costs[0] != costs[1]  # two realisations of the novice's noise
+    assert (tmp_path / "seeds.png").stat().st_size > 0

@@ -550,16 +550,9 @@ def test_main_cli_exit_status_2_when_wired(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------------ CLI end to end
-def _stadium_csv(path, trk):
-    w = np.full(trk.n_points, 4.0)
-    rows = np.stack([np.asarray(trk.x), np.asarray(trk.y), w, w], axis=1)
-    np.savetxt(path, rows, delimiter=",", header="x_m,y_m,w_tr_right_m,w_tr_left_m", fmt="%.6f")
-    return path
-
-
 @pytest.mark.slow
-def test_cli_sweep_and_optimise_end_to_end(tmp_path, capsys, stadium):
-    csv = _stadium_csv(tmp_path / "stadium.csv", stadium)
+def test_cli_sweep_and_optimise_end_to_end(tmp_path, capsys, stadium_csv):
+    csv = stadium_csv
     args = _parser().parse_args(
         [
             "sweep",
