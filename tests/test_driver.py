@@ -399,18 +399,30 @@ def test_feedforward_pedal_by_hand(car):
     assert float(drv.feedforward_pedal(d, mass, 20.0, 20.0, 20.0, 0.0, drive, brake)) <= 1.0
 
 
-def test_slip_control_fades_the_pedal_past_the_tyre_peak(car):
+def test_slip_control_fades_the_throttle_and_each_wheels_brake_past_the_tyre_peak(car):
     d = diffveh.make_driver(car, profile="limit")
     driven = jnp.array([False, False, True, True])
     calm = jnp.full(4, 0.3)
-    assert float(drv.slip_control(d, 0.8, calm, driven)) == pytest.approx(0.8, rel=1e-9)
-    assert float(drv.slip_control(d, -0.8, calm, driven)) == pytest.approx(-0.8, rel=1e-9)
+
+    def control(pedal, rho):
+        p, scale = drv.slip_control(d, pedal, rho, driven)
+        return float(p), np.asarray(scale)
+
+    assert control(0.8, calm)[0] == pytest.approx(0.8, rel=1e-9)
+    p, scale = control(-0.8, calm)
+    assert p == pytest.approx(-0.8, rel=1e-9) and np.all(scale == 1.0)
     spinning = jnp.array([0.3, 0.3, 0.3, d.slip_limit + drv.SLIP_CONTROL_WIDTH + 0.1])
-    assert abs(float(drv.slip_control(d, 0.8, spinning, driven))) < 1e-6  # traction control
+    assert abs(control(0.8, spinning)[0]) < 1e-6  # traction control
+    # ABS: the locking wheel's brake alone is released (four channels), the pedal kept
     locking_front = jnp.array([d.slip_limit + 0.5, 0.3, 0.3, 0.3])
-    assert abs(float(drv.slip_control(d, -0.8, locking_front, driven))) < 1e-6  # ABS
+    p, scale = control(-0.8, locking_front)
+    assert p == pytest.approx(-0.8, rel=1e-9)
+    np.testing.assert_allclose(scale, [0.0, 1.0, 1.0, 1.0], atol=1e-12)
+    # half-way through the fade: smoothstep(1/2) = 1/2
+    mid = jnp.array([0.3, d.slip_limit + 0.5 * drv.SLIP_CONTROL_WIDTH, 0.3, 0.3])
+    assert control(-0.8, mid)[1][1] == pytest.approx(0.5, rel=1e-9)
     # a locking front wheel does not cut the throttle (it is not driven)
-    assert float(drv.slip_control(d, 0.8, locking_front, driven)) == pytest.approx(0.8, rel=1e-6)
+    assert control(0.8, locking_front)[0] == pytest.approx(0.8, rel=1e-6)
 
 
 def test_profiles_carry_an_aggression_and_the_speed_law_is_checked(car):

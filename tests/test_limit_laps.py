@@ -34,16 +34,34 @@ def _lap(car, env, track, driver):
     return jax.jit(diffveh.lap_function(track, CONFIG, n))(car, driver, env)
 
 
-@pytest.mark.parametrize("name", ["Norisring", "windsor_f463"])
-def test_limit_driver_at_aggression_1_stays_on_track_within_3_percent_of_its_qss(car, env, name):
-    track, _ = diffveh.load_track(name)
+def test_limit_driver_at_aggression_1_stays_on_track_within_3_percent_of_its_qss(car, env):
+    track, _ = diffveh.load_track("Norisring")
     qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, env, 1.0)))
     res = _lap(car, env, track, diffveh.make_driver(car, profile="limit"))
     assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
     # never faster than its own QSS (the closed loop cannot beat the envelope) ...
     assert float(res.lap_time) > qss
-    # ... and within 3 % of it (docs/envelope.md: 2.06 % and 2.14 %)
+    # ... and within 3 % of it (docs/envelope.md section 3)
     assert float(res.lap_time) < 1.03 * qss
+
+
+def test_limit_driver_copes_with_the_extreme_setups(car):
+    """The thesis course at aggression 1.0 with the extreme roll shares (the oversteer preset's
+    0.28, the stiffest front 0.78), each on its own car's QSS profile: both valid, within 3 % of
+    their QSS. With one ABS channel for the whole brake pedal both left the track (a stiff axle
+    unloads its inner wheel, which locked first and released every brake: docs/envelope.md
+    section 3)."""
+    track, _ = diffveh.load_track("windsor_f463")
+    rows = batch.sweep(
+        track,
+        car,
+        {"roll_front_share": [0.28, 0.78]},
+        driver=diffveh.make_driver(car, profile="limit", aggression=1.0),
+        envelope_config=envelope.EnvelopeConfig(),
+    )
+    for row in rows:
+        assert row["valid"], row["verdict"]
+        assert row["profile_lap_time_s"] < row["lap_time_s"] < 1.03 * row["profile_lap_time_s"]
 
 
 def test_lap_command_drives_on_the_envelope(capsys, car, env):

@@ -125,6 +125,9 @@ MAX_REACTION_DELAY_S = 0.4
 DEFAULT_PHASE_MARGIN_RAD = math.radians(45.0)
 
 
+#: [rad] sideslip error (beyond the believed steady state) below which a driver does not
+#: countersteer (:func:`countersteer`; 2 deg: the linear model's error at the limit).
+SIDESLIP_DEAD_BAND_RAD = math.radians(2.0)
 #: [s] shortest noise correlation time: five knots of the noise sequence (:data:`NOISE_KNOT_S`).
 MIN_NOISE_TIME_S = 0.05
 #: Largest noise seed: a whole number a float32 leaf still holds exactly (2^24).
@@ -261,6 +264,9 @@ class DriverParams:
             (:func:`slip_control`).
         phase_margin: () [rad] ``"crossover"`` law: the phase margin its offset loop keeps
             against the driver's effective delay (:func:`crossover_gains`).
+        sideslip_gain: () [rad/rad] countersteer: steer added per rad of body sideslip beyond
+            the steady-state sideslip the internal model expects on the target path, past a
+            dead band of :data:`SIDESLIP_DEAD_BAND_RAD` (:func:`countersteer`; 0 = none).
         steer_noise_rad: () [rad] standard deviation of the driver's steering noise at the
             road wheels (:func:`noise_sequence`; 0 = none).
         pedal_noise: () [-] standard deviation of the pedal noise, in pedal travel, added to
@@ -289,6 +295,9 @@ class DriverParams:
     speed_lead_s: float = param("s", 0.0, 1.0, "feedforward speed law lead time")
     slip_limit: float = param("-", 0.3, 3.0, "slip-control onset / peak slip ratio")
     phase_margin: float = param("rad", 0.1, 1.2, "crossover law: phase margin of the offset loop")
+    sideslip_gain: float = param(
+        "rad/rad", 0.0, 5.0, "countersteer per rad of sideslip beyond the believed steady state"
+    )
     steer_noise_rad: float = param("rad", 0.0, 0.05, "std of the road-wheel steering noise")
     pedal_noise: float = param("-", 0.0, 0.5, "std of the pedal noise")
     noise_time_s: float = param(
@@ -506,6 +515,7 @@ def make_driver(
         "speed_lead_s": 0.0,
         "slip_limit": 0.9,
         "phase_margin": DEFAULT_PHASE_MARGIN_RAD,
+        "sideslip_gain": 0.0,
         "steer_noise_rad": 0.0,
         "pedal_noise": 0.0,
         "noise_time_s": DEFAULT_NOISE_TIME_S,
@@ -775,7 +785,16 @@ def scheduled_gains(driver: DriverParams, model: InternalModel, u):
 
 
 def lateral_control(
-    driver: DriverParams, model: InternalModel, d, dpsi, u, r, kappa_target, noise=0.0
+    driver: DriverParams,
+    model: InternalModel,
+    d,
+    dpsi,
+    u,
+    r,
+    kappa_target,
+    noise=0.0,
+    *,
+    lateral_velocity=None,
 ):
     """Road-wheel steer command [rad] of the driver's law (module docstring), before the
     human delay and lag.
@@ -791,6 +810,8 @@ def lateral_control(
         noise: [rad] the driver's steering noise, added to the law's command before the
             steering limit (so a noisy driver still cannot steer beyond the lock) and so
             before the delay (a delayed stationary noise is the same noise).
+        lateral_velocity: [m/s] the car's lateral velocity, for the countersteer
+            (:func:`countersteer`, ``sideslip_gain``); None: no countersteer term.
 
     Returns:
         steer [rad], smoothly limited to ``max_steer``.
@@ -815,7 +836,33 @@ def lateral_control(
         delta = (wheelbase + k_us * us**2) * kappa_ref + kp * (kappa_ref - r / us)
     else:  # "eom": the Windsor simulator's law; its lag is the steering-lag stage
         delta = wheelbase * kappa_target - EOM_HEADING_GAIN * dpsi - EOM_OFFSET_GAIN * d
+    if lateral_velocity is not None:
+        delta = delta + countersteer(driver, model, u, lateral_velocity, kappa_target)
     return driver.max_steer * jnp.tanh((delta + noise) / driver.max_steer)
+
+
+def countersteer(driver: DriverParams, model: InternalModel, u, v, kappa_target):
+    """[rad] Steer towards the slide: ``sideslip_gain f(beta - beta_ss)``.
+
+    ``beta = atan2(v, u)`` is the body sideslip and ``beta_ss = (b - m a u^2 / (L C_r))
+    kappa_target`` the linear single-track model's steady-state sideslip on the target path
+    (Gillespie, *Fundamentals of vehicle dynamics*, 1992, chapter 6, in ISO signs) from the
+    driver's internal model. When the rear axle slides (oversteer at the limit) ``beta``
+    grows away from ``beta_ss`` (outwards of the turn), and steering with it points the front
+    wheels along the car's velocity: the countersteer a driver applies to catch a slide. The
+    dead band ``f(e) = e - w tanh(e / w)``, ``w =`` :data:`SIDESLIP_DEAD_BAND_RAD`, keeps
+    it out of normal driving (``f`` ~ ``e^3 / (3 w^2)`` for small ``e``; smooth). The
+    yaw-rate feedback of Heilmeier's law, ``K_p (kappa_ref - r / u)``, also countersteers but
+    acts on the path curvature the car *turns*, which lags the slide by the time the yaw
+    rate takes to build up.
+    """
+    us = _safe_speed(u)
+    wheelbase = model.a + model.b
+    beta = safe_atan2(v, us)
+    beta_ss = (model.b - model.mass * model.a * us**2 / (wheelbase * model.c_rear)) * kappa_target
+    e = beta - beta_ss
+    w = SIDESLIP_DEAD_BAND_RAD
+    return driver.sideslip_gain * (e - w * jnp.tanh(e / w))
 
 
 def history_length(dt: float) -> int:
@@ -946,25 +993,30 @@ SLIP_CONTROL_WIDTH = 0.3
 
 
 def slip_control(driver: DriverParams, pedal, rho, driven):
-    """Traction control and ABS of the feedforward speed law: the pedal faded out as the
-    tyres pass their peak.
+    """Traction control and ABS of the feedforward speed law: ``(pedal, brake_scale)``, the
+    throttle faded as a driven tyre passes its peak, and each wheel's brake scaled by its own
+    slip (a four-channel ABS).
 
     ``rho`` (4,) is each wheel's slip ratio over its peak slip ratio (1 at the peak of the
     longitudinal curve of :func:`diffveh.model.tire.combined`; the slip angle is not counted, see
     :func:`diffveh.sim.lap_controls.normalised_slip`).
-    Throttle is faded by a smoothstep from ``rho = slip_limit`` on the driven wheels to none
-    ``SLIP_CONTROL_WIDTH`` later; brake likewise on all four wheels. The two are blended by a
-    logistic of the pedal (smooth through 0). A spinning or locking wheel gives less force
-    than one at its peak, and no side force: a limit driver (or its car's TC and ABS) keeps
-    the tyres near the peak.
+    Throttle is faded by a smoothstep from ``rho = slip_limit`` on the driven wheels (their
+    smooth maximum: an open differential drives both with one torque) to none
+    ``SLIP_CONTROL_WIDTH`` later; the brake pedal is left as it is and each wheel's brake
+    torque is faded likewise by that wheel's ``rho`` (``brake_scale``, (4,), 1 = untouched).
+    A spinning or locking wheel gives less force than one at its peak, and no side force: a
+    limit driver (or its car's TC and ABS) keeps the tyres near the peak. Before, one fade of
+    the whole brake pedal by the wheels' smooth maximum let the inner wheel that locks first
+    (a stiff axle unloads it in a corner) take the brakes off all four: at roll share 0.78 the
+    car ran 8 m/s over its target into the thesis course's first hairpin with 4 % of pedal
+    and left the track (docs/envelope.md section 3).
     """
     soft = 0.05  # [-] smooth maximum over the wheels (log-sum-exp)
     rho_drive = soft * jax.nn.logsumexp(rho / soft, b=driven)
-    rho_all = soft * jax.nn.logsumexp(rho / soft) - soft * jnp.log(4.0)
     fade_drive = 1.0 - smoothstep((rho_drive - driver.slip_limit) / SLIP_CONTROL_WIDTH)
-    fade_brake = 1.0 - smoothstep((rho_all - driver.slip_limit) / SLIP_CONTROL_WIDTH)
+    brake_scale = 1.0 - smoothstep((rho - driver.slip_limit) / SLIP_CONTROL_WIDTH)
     w = jax.nn.sigmoid(pedal / 0.01)
-    return pedal * (w * fade_drive + (1.0 - w) * fade_brake)
+    return pedal * (w * fade_drive + (1.0 - w)), brake_scale
 
 
 def reference_ahead(driver: DriverParams, track: Track, v_ref, s, u):

@@ -77,7 +77,15 @@ def controls(
     steer_noise = 0.0 if noise is None else driver.steer_noise_rad * noise[0]
     pedal_noise = 0.0 if noise is None else driver.pedal_noise * noise[1]
     command = drv.lateral_control(
-        driver, model, state.n, state.dpsi, state.car.u, state.car.r, pv.kappa_target, steer_noise
+        driver,
+        model,
+        state.n,
+        state.dpsi,
+        state.car.u,
+        state.car.r,
+        pv.kappa_target,
+        steer_noise,
+        lateral_velocity=state.car.v,
     )
     steer, memory = drv.human_steer(driver, memory, command, config.dt)
     if driver.speed_law == "feedforward":
@@ -95,11 +103,16 @@ def controls(
         pedal = drv.feedforward_pedal(
             driver, mass, v_t, a_t, state.car.u, resist, drive_force, brake_force, pedal_noise
         )
-        pedal = drv.slip_control(driver, pedal, normalised_slip(vehicle_params, state.car), driven)
+        pedal, brake_scale = drv.slip_control(
+            driver, pedal, normalised_slip(vehicle_params, state.car), driven
+        )
         pv = dataclasses.replace(pv, v_target=v_t)
     else:
         pedal = drv.longitudinal_control(driver, pv.v_target, state.car.u, pedal_noise)
+        brake_scale = None
     ctrl = pedals.controls_from_pedals(
         vehicle_params, state.car, steer, pedal, smooth=config.smooth_gear
     )
+    if brake_scale is not None:  # the ABS acts on each wheel's brake
+        ctrl = dataclasses.replace(ctrl, brake_torque=ctrl.brake_torque * brake_scale)
     return ctrl, steer, pedal, pv, memory

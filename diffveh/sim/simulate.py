@@ -298,7 +298,14 @@ def _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget
     pv0 = drv.preview(driver, track, v_ref, jnp.zeros_like(v_ref[0]), v_ref[0])
     state0 = initial_state(vehicle_params, track, v_ref[0], pv0.kappa_target)
     command0 = drv.lateral_control(
-        driver, model, state0.n, state0.dpsi, state0.car.u, state0.car.r, pv0.kappa_target
+        driver,
+        model,
+        state0.n,
+        state0.dpsi,
+        state0.car.u,
+        state0.car.r,
+        pv0.kappa_target,
+        lateral_velocity=state0.car.v,
     )
     memory0 = drv.initial_driver_state(command0, config.dt)
     zero = jnp.zeros_like(state0.s)
