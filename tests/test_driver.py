@@ -432,3 +432,36 @@ def test_profiles_carry_an_aggression_and_the_speed_law_is_checked(car):
         diffveh.make_driver(car, speed_law="cruise")
     with pytest.raises(ValueError, match="aggression"):
         drv.validate(diffveh.make_driver(car, aggression=2.0))
+
+
+def test_countersteer_acts_once_the_rear_tyres_pass_their_peak(car):
+    """Nothing below the rear tyres' peak slip angle (the tyre model's own, at the static rear
+    load), then the gain times the slip past it, towards the slide: a car whose rear slides
+    out of a left turn (rear slip angle below -alpha_p, ISO) is steered right."""
+    from diffveh.model import suspension, tire, wheel
+
+    d = diffveh.make_driver(car, profile="limit")
+    model = drv.internal_model(car)
+    static = suspension.static_corner_loads(car.mass, car.a, car.b)
+    ap = float(tire.peak_slip_angle(wheel.axle_tire(car.wheels), static)[3])
+    assert float(model.rear_peak_slip) == pytest.approx(ap, rel=1e-9)
+    assert 0.1 < ap < 0.25  # S1: ~10 deg
+    u, b, r = 25.0, float(model.b), 0.3
+    k = float(d.sideslip_gain)
+
+    def cs(alpha_r):  # the lateral velocity that gives this rear slip angle
+        return float(drv.countersteer(d, model, u, u * math.tan(alpha_r) + b * r, r))
+
+    # below the peak: the softplus tail only (0.04 deg at 2 deg below it, 4 smoothing widths)
+    assert abs(cs(-0.8 * ap)) < 1e-3 and abs(cs(0.5 * ap)) < 1e-5
+    past = math.radians(5.0)
+    # (rel 1e-3: the law's speed is smoothly bounded below, 25.003 m/s for 25)
+    assert cs(-ap - past) == pytest.approx(-k * past, rel=2e-3)
+    assert cs(ap + past) == pytest.approx(k * past, rel=2e-3)
+    # steering against the yaw rate (stabilising): more yaw at the same lateral velocity
+    v = u * math.tan(-ap - past) + b * r
+    more_yaw = float(drv.countersteer(d, model, u, v, r + 0.1))
+    assert more_yaw < cs(-ap - past)
+    # off for the drivers without it (the humans, the thesis drivers)
+    for name in ("machine", "expert", "average", "novice", "thesis-1.0"):
+        assert float(diffveh.make_driver(car, profile=name).sideslip_gain) == 0.0

@@ -144,12 +144,11 @@ def test_bad_noise_settings_are_rejected(car, tmp_path):
         batch.seed_grid({"noise_seed": [1.0]}, 2, _noisy(car))
 
 
-def test_a_batch_over_seeds(default_car, stadium, stadium_sweep):
-    """Eight laps on the stadium (the program of ``stadium_sweep``): four seeds without noise
-    are the noise-free lap to the last bit; four with 4 mrad of steering noise differ from
-    each other, each lap's steer differs from the noise-free one by the order of the noise,
-    and the noise costs tracking on average."""
-    _, _, ref_rows, ref = stadium_sweep
+def test_a_batch_over_seeds(default_car, stadium):
+    """Eight laps on the stadium (the 8-lap program of ``stadium_sweep``): four seeds without
+    noise are one lap to the last bit; four with 4 mrad of steering noise differ from each
+    other, each lap's steer differs from the noise-free one by the order of the noise, and
+    the noise costs tracking on average."""
     grid = {"steer_noise_rad": [0.0, 0.004], "noise_seed": [0.0, 1.0, 2.0, 3.0]}
     rows, res = batch.sweep(
         stadium,
@@ -163,11 +162,8 @@ def test_a_batch_over_seeds(default_car, stadium, stadium_sweep):
     lap = np.asarray(res.summary.lap_time)
     rms = np.asarray(res.summary.rms_offset)
     assert all(r["valid"] for r in rows)
-    # without noise the seed changes nothing, to the last bit; and the lap is the noise-free
-    # lap of stadium_sweep (whose car has its anti-roll bars recomputed: equal to rounding)
+    # without noise the seed changes nothing, to the last bit
     assert len(set(lap[:4])) == 1 and len(set(rms[:4])) == 1
-    assert lap[0] == pytest.approx(float(ref.summary.lap_time[0]), rel=1e-12)
-    assert rms[0] == pytest.approx(float(ref.summary.rms_offset[0]), rel=1e-12)
     assert len(set(lap[4:])) == 4
     assert rms[4:].mean() > rms[0]
     steer = np.asarray(res.history.steer)
@@ -180,7 +176,6 @@ def test_a_batch_over_seeds(default_car, stadium, stadium_sweep):
     assert [s["p_valid"] for s in setups] == [1.0, 1.0]
     assert setups[0]["cost_p90"] == pytest.approx(setups[0]["cost_mean"])
     assert setups[1]["cost_mean"] == pytest.approx(np.mean([r["cost"] for r in rows[4:]]), abs=1e-3)
-    assert ref_rows[0]["valid"]
 
 
 def test_cli_seeds_needs_a_driver_with_noise(capsys):

@@ -91,7 +91,7 @@ import jax
 import jax.numpy as jnp
 
 from diffveh.driving.track import Track, interpolate, periodic_interp
-from diffveh.model import bicycle
+from diffveh.model import bicycle, suspension, tire, wheel
 from diffveh.model.powertrain import smoothstep
 from diffveh.numerics import fastmath
 from diffveh.numerics.fields import param, specs
@@ -125,9 +125,9 @@ MAX_REACTION_DELAY_S = 0.4
 DEFAULT_PHASE_MARGIN_RAD = math.radians(45.0)
 
 
-#: [rad] sideslip error (beyond the believed steady state) below which a driver does not
-#: countersteer (:func:`countersteer`; 2 deg: the linear model's error at the limit).
-SIDESLIP_DEAD_BAND_RAD = math.radians(2.0)
+#: [rad] smoothing of the countersteer's onset at the rear tyres' peak slip angle
+#: (:func:`countersteer`; 0.5 deg).
+SIDESLIP_SMOOTHING_RAD = math.radians(0.5)
 #: [s] shortest noise correlation time: five knots of the noise sequence (:data:`NOISE_KNOT_S`).
 MIN_NOISE_TIME_S = 0.05
 #: Largest noise seed: a whole number a float32 leaf still holds exactly (2^24).
@@ -209,6 +209,8 @@ class InternalModel:
             believed-mass multiplier (the driver knows the car's radius of gyration).
         relaxation_length: () [m] believed lateral tyre relaxation length (the true one):
             the tyres' side force lags the slip angle by ``sigma / u``.
+        rear_peak_slip: () [rad] believed slip angle of the rear tyres' peak side force (the
+            true tyres' at the static rear load): where :func:`countersteer` starts.
         schedule: the ``"crossover"`` driver's gains designed from this belief
             (:func:`with_gain_schedule`, once per lap), or None: then the law designs them at
             every call (:func:`crossover_gains`).
@@ -223,6 +225,7 @@ class InternalModel:
     understeer_scale: float = 1.0
     yaw_inertia: float = 0.0
     relaxation_length: float = 0.0
+    rear_peak_slip: float = 0.0
     schedule: GainSchedule | None = None
 
     def understeer_gradient(self):
@@ -264,9 +267,8 @@ class DriverParams:
             (:func:`slip_control`).
         phase_margin: () [rad] ``"crossover"`` law: the phase margin its offset loop keeps
             against the driver's effective delay (:func:`crossover_gains`).
-        sideslip_gain: () [rad/rad] countersteer: steer added per rad of body sideslip beyond
-            the steady-state sideslip the internal model expects on the target path, past a
-            dead band of :data:`SIDESLIP_DEAD_BAND_RAD` (:func:`countersteer`; 0 = none).
+        sideslip_gain: () [rad/rad] countersteer: steer added per rad of rear-axle slip angle
+            beyond the rear tyres' peak (:func:`countersteer`; 0 = none).
         steer_noise_rad: () [rad] standard deviation of the driver's steering noise at the
             road wheels (:func:`noise_sequence`; 0 = none).
         pedal_noise: () [-] standard deviation of the pedal noise, in pedal travel, added to
@@ -296,7 +298,7 @@ class DriverParams:
     slip_limit: float = param("-", 0.3, 3.0, "slip-control onset / peak slip ratio")
     phase_margin: float = param("rad", 0.1, 1.2, "crossover law: phase margin of the offset loop")
     sideslip_gain: float = param(
-        "rad/rad", 0.0, 5.0, "countersteer per rad of sideslip beyond the believed steady state"
+        "rad/rad", 0.0, 5.0, "countersteer per rad of rear slip angle past the tyres' peak"
     )
     steer_noise_rad: float = param("rad", 0.0, 0.05, "std of the road-wheel steering noise")
     pedal_noise: float = param("-", 0.0, 0.5, "std of the pedal noise")
@@ -352,7 +354,12 @@ DEFAULT_GAINS = {
 #: a law without an entry keeps :data:`DEFAULT_GAINS`).
 PROFILES = {
     "machine": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0},
-    "limit": {"reaction_delay_s": 0.0, "steer_lag_s": 0.0, "speed_law": "feedforward"},
+    "limit": {
+        "reaction_delay_s": 0.0,
+        "steer_lag_s": 0.0,
+        "speed_law": "feedforward",
+        "sideslip_gain": 4.0,
+    },
     "expert": {
         "steer_noise_rad": 0.001,
         "pedal_noise": 0.02,
@@ -439,6 +446,9 @@ def internal_model(vehicle, multipliers=1.0) -> InternalModel:
         multipliers = ModelMultipliers(mass=multipliers)
     m = multipliers
     cf, cr = bicycle.axle_cornering_stiffness(vehicle)
+    # the rear tyres' peak slip angle at their static load (mean of the two rear wheels)
+    static = suspension.static_corner_loads(vehicle.mass, vehicle.a, vehicle.b)
+    rear_peak = jnp.mean(tire.peak_slip_angle(wheel.axle_tire(vehicle.wheels), static)[2:])
     return InternalModel(
         mass=vehicle.mass * m.mass,
         a=vehicle.a * m.a,
@@ -449,6 +459,7 @@ def internal_model(vehicle, multipliers=1.0) -> InternalModel:
         understeer_scale=m.understeer_gradient,
         yaw_inertia=vehicle.i_zz * m.mass,
         relaxation_length=vehicle.wheels.relaxation_length_lateral,
+        rear_peak_slip=rear_peak,
     )
 
 
@@ -837,32 +848,33 @@ def lateral_control(
     else:  # "eom": the Windsor simulator's law; its lag is the steering-lag stage
         delta = wheelbase * kappa_target - EOM_HEADING_GAIN * dpsi - EOM_OFFSET_GAIN * d
     if lateral_velocity is not None:
-        delta = delta + countersteer(driver, model, u, lateral_velocity, kappa_target)
+        delta = delta + countersteer(driver, model, u, lateral_velocity, r)
     return driver.max_steer * jnp.tanh((delta + noise) / driver.max_steer)
 
 
-def countersteer(driver: DriverParams, model: InternalModel, u, v, kappa_target):
-    """[rad] Steer towards the slide: ``sideslip_gain f(beta - beta_ss)``.
+def countersteer(driver: DriverParams, model: InternalModel, u, v, r):
+    """[rad] Steer against a sliding rear axle: ``sideslip_gain (g(alpha_r - alpha_p) -
+    g(-alpha_r - alpha_p))``.
 
-    ``beta = atan2(v, u)`` is the body sideslip and ``beta_ss = (b - m a u^2 / (L C_r))
-    kappa_target`` the linear single-track model's steady-state sideslip on the target path
-    (Gillespie, *Fundamentals of vehicle dynamics*, 1992, chapter 6, in ISO signs) from the
-    driver's internal model. When the rear axle slides (oversteer at the limit) ``beta``
-    grows away from ``beta_ss`` (outwards of the turn), and steering with it points the front
-    wheels along the car's velocity: the countersteer a driver applies to catch a slide. The
-    dead band ``f(e) = e - w tanh(e / w)``, ``w =`` :data:`SIDESLIP_DEAD_BAND_RAD`, keeps
-    it out of normal driving (``f`` ~ ``e^3 / (3 w^2)`` for small ``e``; smooth). The
-    yaw-rate feedback of Heilmeier's law, ``K_p (kappa_ref - r / u)``, also countersteers but
-    acts on the path curvature the car *turns*, which lags the slide by the time the yaw
-    rate takes to build up.
+    ``alpha_r = atan2(v - b r, u)`` is the rear axle's slip angle (ISO, with the believed
+    ``b``) and ``alpha_p`` the slip angle of the rear tyres' peak side force
+    (``InternalModel.rear_peak_slip``); ``g(x) = eps softplus(x / eps)``, ``eps`` =
+    :data:`SIDESLIP_SMOOTHING_RAD`, is ~0 until the rear passes its peak. Past the peak the
+    rear's side force falls as its slip grows, and the car spins unless the front wheels are
+    turned towards the slide: in a left turn the rear slides out to the right, ``alpha_r <
+    -alpha_p``, and the term steers right. Through ``-b r / u`` it also steers against the
+    yaw rate (stabilising), through ``v / u`` with the slide. An understeering car (the front
+    saturated, the rear below its peak) gets nothing: the front cannot be helped by more
+    steer. Heilmeier's yaw feedback ``K_p (kappa_ref - r / u)`` countersteers too, but only
+    once the yaw rate has built up, and with a gain tuned for tracking.
     """
     us = _safe_speed(u)
-    wheelbase = model.a + model.b
-    beta = safe_atan2(v, us)
-    beta_ss = (model.b - model.mass * model.a * us**2 / (wheelbase * model.c_rear)) * kappa_target
-    e = beta - beta_ss
-    w = SIDESLIP_DEAD_BAND_RAD
-    return driver.sideslip_gain * (e - w * jnp.tanh(e / w))
+    alpha_r = safe_atan2(v - model.b * r, us)
+    ap, eps = model.rear_peak_slip, SIDESLIP_SMOOTHING_RAD
+    past = eps * jax.nn.softplus((alpha_r - ap) / eps) - eps * jax.nn.softplus(
+        (-alpha_r - ap) / eps
+    )
+    return driver.sideslip_gain * past
 
 
 def history_length(dt: float) -> int:
