@@ -45,7 +45,15 @@ believed wheelbase ``L = a + b`` and understeer gradient ``K_us`` [rad per m/s^2
   10 1/s, which here is the steering-lag stage with ``steer_lag_s = 0.1`` (its default for
   this law). Its two gains are the ancestor's constants, not tuned.
 
-Every law's output is limited smoothly, ``delta_max tanh(delta / delta_max)``.
+Every law's output is limited smoothly, ``delta_max tanh(delta / delta_max)``; inside the
+limit the Heilmeier and crossover laws (and the others) add the driver's steering noise and,
+with ``sideslip_gain`` > 0 (the limit driver), a countersteer once the rear tyres pass their
+peak slip angle (:func:`countersteer`).
+
+Noise (docs/driver.md, "Noise"): steering and pedal noise as unit Ornstein-Uhlenbeck
+processes of correlation time ``noise_time_s`` drawn from ``noise_seed``
+(:func:`noise_sequence`), scaled by ``steer_noise_rad`` and ``pedal_noise``; the human
+profiles have 1 / 2 / 3 mrad and 2 / 4 / 6 % of pedal travel.
 
 Human limitations (docs/driver.md, "Human limitations"; :data:`PROFILES`). The steering command
 passes through
