@@ -3,7 +3,6 @@ the ``lap --aggression`` command, and sweeps whose target speed follows the setu
 
 import json
 
-import jax
 import numpy as np
 import pytest
 
@@ -16,8 +15,6 @@ from diffveh.sim import batch
 
 pytestmark = pytest.mark.slow
 
-CONFIG = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
-
 
 @pytest.fixture(scope="module")
 def car():
@@ -29,37 +26,27 @@ def env(car):
     return envelope.cached_envelope(car)
 
 
-def _lap(car, env, track, driver):
-    n = diffveh.n_steps_for(track, CONFIG, env, driver.aggression)
-    return jax.jit(diffveh.lap_function(track, CONFIG, n))(car, driver, env)
-
-
-def test_limit_driver_at_aggression_1_stays_on_track_within_3_percent_of_its_qss(car, env):
-    track, _ = diffveh.load_track("Norisring")
-    qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, env, 1.0)))
-    res = _lap(car, env, track, diffveh.make_driver(car, profile="limit"))
-    assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
-    # never faster than its own QSS (the closed loop cannot beat the envelope) ...
-    assert float(res.lap_time) > qss
-    # ... and within 3 % of it (docs/envelope.md section 3)
-    assert float(res.lap_time) < 1.03 * qss
-
-
-def test_limit_driver_copes_with_the_extreme_setups(car):
-    """The thesis course at aggression 1.0 with the extreme roll shares (the oversteer preset's
-    0.28, the stiffest front 0.78), each on its own car's QSS profile: both valid, within 3 % of
-    their QSS. With one ABS channel for the whole brake pedal both left the track (a stiff axle
-    unloads its inner wheel, which locked first and released every brake: docs/envelope.md
-    section 3)."""
+def _envelope_sweep(car, shares, aggression):
+    """The limit driver on the thesis course at ``aggression`` over the roll ``shares``, each
+    point on its own car's QSS profile (one batch): the sweep's rows."""
     track, _ = diffveh.load_track("windsor_f463")
-    rows = batch.sweep(
+    return batch.sweep(
         track,
         car,
-        {"roll_front_share": [0.28, 0.78]},
-        driver=diffveh.make_driver(car, profile="limit", aggression=1.0),
+        {"roll_front_share": shares},
+        driver=diffveh.make_driver(car, profile="limit", aggression=aggression),
         envelope_config=envelope.EnvelopeConfig(),
     )
-    for row in rows:
+
+
+def test_limit_driver_at_aggression_1_copes_with_every_setup_within_3_percent_of_its_qss(car):
+    """The thesis course at aggression 1.0 with the oversteer preset's share 0.28, the
+    default's 0.55 and the stiffest front 0.78, each on its own car's QSS profile (one batch):
+    all valid, never faster than their QSS (the closed loop cannot beat the envelope) and
+    within 3 % of it (docs/envelope.md sections 3 and 4: 1.6-2.2 %). With one ABS channel for
+    the whole brake pedal 0.28 and 0.78 left the track (a stiff axle unloads its inner wheel,
+    which locked first and released every brake)."""
+    for row in _envelope_sweep(car, [0.28, 0.55, 0.78], 1.0):
         assert row["valid"], row["verdict"]
         assert row["profile_lap_time_s"] < row["lap_time_s"] < 1.03 * row["profile_lap_time_s"]
 
@@ -79,13 +66,7 @@ def test_lap_command_drives_on_the_envelope(capsys, car, env):
 @pytest.mark.release
 def test_sweep_on_the_envelope_gives_each_setup_its_own_target(car):
     track, _ = diffveh.load_track("windsor_f463")
-    rows = batch.sweep(
-        track,
-        car,
-        {"roll_front_share": [0.4, 0.6]},
-        driver=diffveh.make_driver(car, profile="limit", aggression=0.9),
-        envelope_config=envelope.EnvelopeConfig(),
-    )
+    rows = _envelope_sweep(car, [0.4, 0.6], 0.9)
     for row in rows:
         one = envelope.cached_envelope(balance.with_roll_front_share(car, row["roll_front_share"]))
         qss = float(sp.profile_lap_time(track, sp.envelope_profile(track, one, 0.9)))
