@@ -13,20 +13,20 @@ paths (an unseen circuit: any track file in the project's format).
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from studies.cli_sweep import cli_sweep
+
 
 def sweep(track: str, profile: str, law: str, shares: str, vehicle: str) -> list[dict]:
-    cmd = [
-        sys.executable, "-m", "diffveh.cli", "sweep", "--track", track, "--vehicle", vehicle,
-        "--driver", profile, "--law", law, "--param", f"roll_front_share={shares}", "--json",
-    ]  # fmt: skip
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
+    return cli_sweep(
+        "--track", track, "--vehicle", vehicle, "--driver", profile, "--law", law,
+        "--param", f"roll_front_share={shares}",
+    )  # fmt: skip
 
 
 def summary(rows: list[dict]) -> dict:

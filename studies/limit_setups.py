@@ -18,21 +18,20 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
-import subprocess
 import sys
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from studies.cli_sweep import cli_sweep
 
 
 def sweep(track: str, vehicle: str, shares: str, driver: str, aggression: str) -> list[dict]:
     agg = [] if aggression == "profile" else [aggression]  # the flag alone: the profile's own
-    cmd = [
-        sys.executable, "-m", "diffveh.cli", "sweep", "--track", track, "--vehicle", vehicle,
-        "--driver", driver, "--aggression", *agg,
-        "--param", f"roll_front_share={shares}", "--json",
-    ]  # fmt: skip
-    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)
+    return cli_sweep(
+        "--track", track, "--vehicle", vehicle, "--driver", driver, "--aggression", *agg,
+        "--param", f"roll_front_share={shares}",
+    )  # fmt: skip
 
 
 def main(argv=None) -> int:
