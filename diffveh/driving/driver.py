@@ -906,12 +906,7 @@ def human_steer(driver: DriverParams, state: DriverState, command, dt: float):
     """
     n = state.history.shape[0]
     history = jnp.concatenate([jnp.reshape(command, (1,)), state.history[:-1]])
-    pos = jnp.clip(driver.reaction_delay_s / dt, 0.0, n - 2.0)
-    k = jax.lax.stop_gradient(jnp.floor(pos)).astype(jnp.int32)
-    frac = pos - k
-    c_k = jax.lax.dynamic_index_in_dim(history, k, keepdims=False)
-    c_k1 = jax.lax.dynamic_index_in_dim(history, k + 1, keepdims=False)
-    delayed = c_k + frac * (c_k1 - c_k)
+    delayed = _read_between(history, jnp.clip(driver.reaction_delay_s / dt, 0.0, n - 2.0))
     lag = driver.steer_lag_s
     has_lag = lag > 0.0
     decay = jnp.where(has_lag, jnp.exp(-dt / jnp.where(has_lag, lag, 1.0)), 0.0)
@@ -963,11 +958,18 @@ def noise_at(sequence, t):
     """(2,) [-] the noise sequence (:func:`noise_sequence`) at time ``t`` [s], linearly
     interpolated between its knots (held at the last knot past the end)."""
     n = sequence.shape[0]
-    pos = jnp.clip(jax.lax.stop_gradient(t) / NOISE_KNOT_S, 0.0, n - 1.0)
-    k = jnp.minimum(jnp.floor(pos), n - 2.0).astype(jnp.int32)
+    return _read_between(sequence, jnp.clip(jax.lax.stop_gradient(t) / NOISE_KNOT_S, 0.0, n - 1.0))
+
+
+def _read_between(buffer, pos):
+    """``buffer`` (along its first axis) at the fractional index ``pos`` in [0, len - 1],
+    linearly interpolated between the two nearest entries (differentiable in ``pos``; the
+    index itself is not)."""
+    k = jax.lax.stop_gradient(jnp.minimum(jnp.floor(pos), buffer.shape[0] - 2.0))
+    k = k.astype(jnp.int32)
     frac = pos - k
-    x0 = jax.lax.dynamic_index_in_dim(sequence, k, keepdims=False)
-    x1 = jax.lax.dynamic_index_in_dim(sequence, k + 1, keepdims=False)
+    x0 = jax.lax.dynamic_index_in_dim(buffer, k, keepdims=False)
+    x1 = jax.lax.dynamic_index_in_dim(buffer, k + 1, keepdims=False)
     return x0 + frac * (x1 - x0)
 
 
