@@ -65,7 +65,7 @@ KEYS = {
     "speed_kp_per_s": ("speed_kp", 1.0, "feedforward speed law: speed-loop gain [1/s]"),
     "speed_lead_s": ("speed_lead_s", 1.0, "feedforward speed law: reference read ahead [s]"),
     "slip_limit": ("slip_limit", 1.0, "feedforward speed law: slip-control onset [-]"),
-    "sideslip_gain": ("sideslip_gain", 1.0, "countersteer per rad of excess sideslip [rad/rad]"),
+    "sideslip_gain": ("sideslip_gain", 1.0, "countersteer per rad of rear slip past peak [-]"),
     "steer_noise_deg": ("steer_noise_rad", math.pi / 180.0, "road-wheel steering noise std [deg]"),
     "pedal_noise": ("pedal_noise", 1.0, "pedal noise std, in pedal travel [-]"),
     "noise_time_s": ("noise_time_s", 1.0, "correlation time of the noise [s]"),

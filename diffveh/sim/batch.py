@@ -429,6 +429,8 @@ def sweep(
 
 #: The sweep name of the driver-noise seed (``DriverParams.noise_seed``).
 SEED_NAME = "noise_seed"
+#: Most seeds per setup of ``diffveh sweep --seeds``.
+MAX_SEEDS = 1000
 
 
 def seed_grid(grid: Mapping[str, Sequence[float]], n_seeds: int, driver: drv.DriverParams):
@@ -447,10 +449,6 @@ def seed_grid(grid: Mapping[str, Sequence[float]], n_seeds: int, driver: drv.Dri
             "file with steer_noise_deg / pedal_noise"
         )
     return {**grid, SEED_NAME: np.arange(int(n_seeds), dtype=float)}
-
-
-#: Most seeds per setup of ``diffveh sweep --seeds``.
-MAX_SEEDS = 1000
 
 
 def seed_statistics(rows: list[dict], names: Sequence[str]) -> list[dict]:
