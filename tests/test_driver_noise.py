@@ -176,6 +176,11 @@ def test_a_batch_over_seeds(default_car, stadium):
     assert [s["p_valid"] for s in setups] == [1.0, 1.0]
     assert setups[0]["cost_p90"] == pytest.approx(setups[0]["cost_mean"])
     assert setups[1]["cost_mean"] == pytest.approx(np.mean([r["cost"] for r in rows[4:]]), abs=1e-3)
+    # every lap valid: the ranking cost is the lap time + 10 s/m RMS offset, lap by lap
+    for r in rows:
+        assert r["rank_cost"] == pytest.approx(r["lap_time_s"] + 10.0 * r["rms_offset_m"], abs=2e-3)
+    rank = [r["rank_cost"] for r in rows[4:]]
+    assert setups[1]["rank_cost_mean"] == pytest.approx(np.mean(rank), abs=1e-3)
 
 
 def test_cli_seeds_needs_a_driver_with_noise(capsys):
@@ -209,4 +214,7 @@ def test_cli_sweep_seeds_end_to_end(tmp_path, capsys, stadium_csv):
         assert s["cost_mean"] == pytest.approx(np.mean(costs), abs=1e-3)
         assert min(costs) <= s["cost_p90"] <= max(costs)
         assert costs[0] != costs[1]  # two realisations of the novice's noise
+        rank = [r["rank_cost"] for r in s["laps"]]
+        assert s["rank_cost_mean"] == pytest.approx(np.mean(rank), abs=1e-3)
+        assert min(rank) <= s["rank_cost_p90"] <= max(rank)
     assert (tmp_path / "seeds.png").stat().st_size > 0

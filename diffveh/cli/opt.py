@@ -349,20 +349,30 @@ def run_sweep(args) -> int:
     else:
         cols = [*names, "driver_skill"]
         head = " ".join(f"{c:>16}" for c in cols)
-        print(f"{head} {'lap [s]':>9} {'done':>5} {'off':>5} {'RMS off [m]':>11} {'peak [m]':>9}")
+        print(
+            f"{head} {'lap [s]':>9} {'done':>5} {'off':>5} {'RMS off [m]':>11} {'peak [m]':>9} "
+            f"{'rank cost':>9}"
+        )
         for r in rows:
             vals = " ".join(f"{r[c]:>16.5g}" for c in cols)
             lt = "-" if r["lap_time_s"] is None else f"{r['lap_time_s']:.3f}"
             print(
                 f"{vals} {lt:>9} {r['completed']!s:>5} {r['off_track']!s:>5} "
                 f"{r['rms_offset_m'] or float('nan'):>11.4f} "
-                f"{r['max_abs_offset_m'] or float('nan'):>9.4f}"
+                f"{r['max_abs_offset_m'] or float('nan'):>9.4f} "
+                f"{'-' if r['rank_cost'] is None else format(r['rank_cost'], '.3f'):>9}"
             )
         valid = [r for r in rows if r["valid"]]
         if valid:
             b = min(valid, key=lambda r: r["lap_time_s"])
             where = ", ".join(f"{c} = {b[c]:g}" for c in cols)
             print(f"fastest on-track lap: {b['lap_time_s']:.3f} s at {where}")
+            b = min(valid, key=lambda r: r["rank_cost"])
+            where = ", ".join(f"{c} = {b[c]:g}" for c in cols)
+            print(
+                f"lowest ranking cost (lap time + 10 s/m RMS offset): {b['rank_cost']:.3f} s "
+                f"at {where}"
+            )
         else:
             print("no valid lap in the grid (all off track, spun or not finished)")
         if interrupted:
@@ -391,7 +401,7 @@ def _report_seeds(args, rows, names, track_name) -> int:
     else:
         head = " ".join(f"{c:>16}" for c in cols)
         print(
-            f"{head} {'P(valid)':>8} {'cost mean':>10} {'cost p90':>10} "
+            f"{head} {'P(valid)':>8} {'rank mean':>10} {'rank p90':>10} "
             f"{'lap mean [s]':>12} {'lap p90 [s]':>11} {'RMS [m]':>8}"
         )
 
@@ -401,14 +411,17 @@ def _report_seeds(args, rows, names, track_name) -> int:
         for st in setups:
             vals = " ".join(f"{st[c]:>16.5g}" for c in cols)
             print(
-                f"{vals} {st['p_valid']:>8.2f} {num(st['cost_mean'], '10.3f')} "
-                f"{num(st['cost_p90'], '10.3f')} {num(st['lap_time_mean_s'], '12.3f')} "
+                f"{vals} {st['p_valid']:>8.2f} {num(st['rank_cost_mean'], '10.3f')} "
+                f"{num(st['rank_cost_p90'], '10.3f')} {num(st['lap_time_mean_s'], '12.3f')} "
                 f"{num(st['lap_time_p90_s'], '11.3f')} {num(st['rms_offset_mean_m'], '8.4f')}"
             )
-        best = min(setups, key=lambda st: st["cost_mean"] if st["cost_mean"] is not None else 1e300)
+        best = min(
+            setups,
+            key=lambda st: st["rank_cost_mean"] if st["rank_cost_mean"] is not None else 1e300,
+        )
         where = ", ".join(f"{c} = {best[c]:g}" for c in cols)
         print(
-            f"lowest mean cost: {best['cost_mean']} at {where} "
+            f"lowest mean ranking cost: {best['rank_cost_mean']} at {where} "
             f"(P(valid) {best['p_valid']:.2f} over {best['seeds']} seeds)"
         )
     if plot_file:

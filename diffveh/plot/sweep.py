@@ -84,9 +84,10 @@ def sweep_figure(rows: list[dict], names: Sequence[str], title: str = ""):
 
 
 def seeds_figure(setups: list[dict], names: Sequence[str], title: str = ""):
-    """``diffveh sweep --seeds``: the probability of a valid lap and the cost (mean, with the
-    90th percentile as the bar's top) per setup (:func:`diffveh.sim.batch.seed_statistics`),
-    against the first swept parameter (else the setup index), one line per skill."""
+    """``diffveh sweep --seeds``: the probability of a valid lap and the ranking cost (mean,
+    with the 90th percentile as the bar's top; :func:`diffveh.sim.costs.ranking_cost`) per
+    setup (:func:`diffveh.sim.batch.seed_statistics`), against the first swept parameter (else
+    the setup index), one line per skill."""
     names = list(names)
     xkey = names[0] if names else None
     skills = sorted({st["driver_skill"] for st in setups})
@@ -95,12 +96,16 @@ def seeds_figure(setups: list[dict], names: Sequence[str], title: str = ""):
         sel = [st for st in setups if st["driver_skill"] == s]
         x = np.array([st[xkey] if xkey else i for i, st in enumerate(sel)], dtype=float)
         axes[0].plot(x, [st["p_valid"] for st in sel], "-o", ms=4, label=f"skill {s:g}")
-        mean = np.array([np.nan if st["cost_mean"] is None else st["cost_mean"] for st in sel])
-        p90 = np.array([np.nan if st["cost_p90"] is None else st["cost_p90"] for st in sel])
+        mean = np.array(
+            [np.nan if st["rank_cost_mean"] is None else st["rank_cost_mean"] for st in sel]
+        )
+        p90 = np.array(
+            [np.nan if st["rank_cost_p90"] is None else st["rank_cost_p90"] for st in sel]
+        )
         axes[1].errorbar(x, mean, yerr=[np.zeros_like(mean), p90 - mean], fmt="-o", ms=4, capsize=3)
     axes[0].set_ylabel("P(valid lap)")
     axes[0].set_ylim(-0.05, 1.05)
-    axes[1].set_ylabel("cost [s]: mean, bar to p90")
+    axes[1].set_ylabel("ranking cost [s]: mean, bar to p90")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel(xkey or "setup")

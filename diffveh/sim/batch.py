@@ -353,7 +353,9 @@ def sweep(
         One dict per grid point, in batch order: ``index``, the swept values, then the keys
         of ``diffveh lap --json`` (``track``, ``length_m``, ``vehicle``, ``driver_skill``,
         ``roll_front_share``, the :func:`~diffveh.sim.metrics.lap_summary` keys, ``cost``
-        (the default objective, :func:`diffveh.sim.costs.objective`), ``profile_lap_time_s``,
+        (the default objective, :func:`diffveh.sim.costs.objective`), ``rank_cost`` (the
+        bounded cost that ranks laps, :func:`diffveh.sim.costs.ranking_cost`),
+        ``profile_lap_time_s``,
         ``dt_s``, ``method``, and the whole batch's ``compile_s`` and
         ``run_s``). With ``return_result``: (rows, LapResult).
     """
@@ -391,6 +393,19 @@ def sweep(
     share = np.asarray(extra["roll_front_share"])
     t_prof = np.asarray(extra["profile_lap_time"])
     cost = np.asarray(jax.device_get(costs.objective(res.summary)))
+    time_budget = timing["n_steps"] * config.dt
+    half_width = float(jnp.maximum(jnp.max(track.w_left), jnp.max(track.w_right)))
+    rank = np.asarray(
+        jax.device_get(
+            costs.ranking_cost(
+                res.summary.lap_time,
+                res.summary.rms_offset,
+                res.summary.valid,
+                time_budget,
+                half_width,
+            )
+        )
+    )
     for i in range(len(sk)):
         row = {"index": i}
         for j, n in enumerate(names):
@@ -413,6 +428,9 @@ def sweep(
                 # the optimiser's default objective (docs/optimisation.md): lap time (the time
                 # budget if unfinished) + 10 s/m RMS offset + 1000 /m^2 track-limit penalty
                 "cost": metrics.finite_or_none(cost[i], 4),
+                # the bounded cost that ranks laps (costs.ranking_cost): lap time + 10 s/m
+                # RMS offset if valid, else the time budget + 10 s/m x the widest half-width
+                "rank_cost": metrics.finite_or_none(rank[i], 4),
                 "profile_lap_time_s": round(float(t_prof[i]), 4),
                 "dt_s": config.dt,
                 "method": config.method,
@@ -456,19 +474,22 @@ def seed_statistics(rows: list[dict], names: Sequence[str]) -> list[dict]:
     the noise seeds of the rows of a :func:`sweep` over :func:`seed_grid`:
 
     ``seeds``; ``valid_laps``, ``p_valid`` (the fraction of valid laps: completed, on track,
-    not spun, finite); ``cost_mean``, ``cost_p90`` (the mean and 90th percentile of the
-    default objective over *every* seed: an unfinished lap costs its time budget, one off
-    track its track-limit penalty); ``lap_time_mean_s``, ``lap_time_p90_s``,
-    ``rms_offset_mean_m`` over the valid laps (None without one); and ``laps``, the rows.
-    Setups in grid order.
+    not spun, finite); ``rank_cost_mean``, ``rank_cost_p90`` (the mean and 90th percentile
+    over *every* seed of the ranking cost, :func:`diffveh.sim.costs.ranking_cost`: an invalid
+    lap costs the time budget plus 10 s/m x the widest half-width), which rank the setups;
+    ``cost_mean``, ``cost_p90`` (the same of the optimiser's objective: an unfinished lap
+    costs its time budget, one off track its unbounded track-limit penalty);
+    ``lap_time_mean_s``, ``lap_time_p90_s``, ``rms_offset_mean_m`` over the valid laps (None
+    without one); and ``laps``, the rows. Setups in grid order.
 
     Example:
         >>> rows = [{"xi": 1.0, "noise_seed": s, "driver_skill": 1.0, "valid": s != 2,
-        ...          "cost": 80.0 + s, "lap_time_s": 79.0 + s, "rms_offset_m": 0.1,
+        ...          "cost": 80.0 + s, "rank_cost": 80.0 + s if s != 2 else 300.0,
+        ...          "lap_time_s": 79.0 + s, "rms_offset_m": 0.1,
         ...          "roll_front_share": 0.5} for s in range(4)]
         >>> st = seed_statistics(rows, ["xi", "noise_seed"])[0]
-        >>> st["p_valid"], st["cost_mean"], st["lap_time_mean_s"]
-        (0.75, 81.5, 80.3333)
+        >>> st["p_valid"], st["rank_cost_mean"], st["cost_mean"], st["lap_time_mean_s"]
+        (0.75, 136.0, 81.5, 80.3333)
     """
     keys = [n for n in names if n != SEED_NAME] + ["driver_skill"]
     groups: dict = {}
@@ -483,6 +504,7 @@ def seed_statistics(rows: list[dict], names: Sequence[str]) -> list[dict]:
     for key, laps in groups.items():
         valid = [r for r in laps if r["valid"]]
         cost = [r["cost"] for r in laps]
+        rank = [r["rank_cost"] for r in laps]
         out.append(
             {
                 **dict(zip(keys, key, strict=True)),
@@ -490,6 +512,8 @@ def seed_statistics(rows: list[dict], names: Sequence[str]) -> list[dict]:
                 "seeds": len(laps),
                 "valid_laps": len(valid),
                 "p_valid": round(len(valid) / len(laps), 4),
+                "rank_cost_mean": stat(rank, np.mean),
+                "rank_cost_p90": stat(rank, lambda v: np.percentile(v, 90.0)),
                 "cost_mean": stat(cost, np.mean),
                 "cost_p90": stat(cost, lambda v: np.percentile(v, 90.0)),
                 "lap_time_mean_s": stat([r["lap_time_s"] for r in valid], np.mean),

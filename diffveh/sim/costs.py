@@ -9,7 +9,11 @@
   softplus excess beyond the track edges (~0 on track, growing smoothly once the mass
   centre crosses an edge).
 
-The default objective is their weighted sum with :class:`CostWeights`.
+The default objective is their weighted sum with :class:`CostWeights`. It is what the
+optimiser differentiates; :func:`ranking_cost` is the bounded cost that ranks laps, setups and
+drivers (a sweep's ``rank_cost``), and :func:`corner_cutting_weight` the RMS-offset weight
+above which no lap can buy a lower cost by cutting corners (docs/optimisation.md, "Ranking
+laps and drivers").
 
 Example: the objective of a lap's :class:`~diffveh.sim.simulate.LapResult`
 (``objective(simulate_lap(car, driver, track), CostWeights())``) reads only these four
@@ -29,9 +33,10 @@ from typing import TYPE_CHECKING
 import jax
 import jax.numpy as jnp
 
-from diffveh.numerics.safe import smooth_abs
+from diffveh.numerics.safe import safe_sqrt, smooth_abs
 
 if TYPE_CHECKING:  # the simulator accumulates the terms below: no import at run time
+    from diffveh.driving.track import Track
     from diffveh.sim.simulate import LapResult
 
 COST_NAMES = ("lap_time", "rms_offset", "peak_offset", "track_limits")
@@ -97,3 +102,48 @@ def objective(res: LapResult, weights: CostWeights = CostWeights()):
         + weights.peak_offset * c["peak_offset"]
         + weights.track_limits * c["track_limits"]
     )
+
+
+def ranking_cost(lap_time, rms_offset, valid, time_budget, half_width, rms_weight=10.0):
+    """() [s] the cost that ranks laps (docs/optimisation.md, "Ranking laps and drivers").
+
+    A valid lap costs its lap time plus ``rms_weight`` [s/m] times its RMS offset; an invalid
+    one (unfinished, off track, spun or non-finite) costs the time budget ``time_budget`` [s]
+    plus ``rms_weight`` times the track's widest half-width ``half_width`` [m]: more than any
+    valid lap can cost (a valid lap finishes within the budget and keeps its mass centre
+    within the half-width, so its RMS offset is at most that), and bounded, unlike the
+    objective's track-limit penalty (10^5-10^8 s for a car that leaves the track by tens of
+    metres before it is retired). The mean over noise seeds is then the expected cost of a
+    lap with a did-not-finish costed as the time budget. Not differentiable across the valid
+    / invalid switch: it ranks, the optimiser differentiates :func:`objective`.
+
+    Example:
+        >>> float(ranking_cost(100.0, 0.2, True, 150.0, 5.0))   # 100 s + 10 s/m * 0.2 m
+        102.0
+        >>> float(ranking_cost(99.0, 0.1, False, 150.0, 5.0))   # 150 s + 10 s/m * 5 m
+        200.0
+    """
+    good = jnp.asarray(valid, bool) & jnp.isfinite(lap_time) & jnp.isfinite(rms_offset)
+    lap = jnp.where(good, lap_time, 0.0)  # double where: no NaN from the branch not taken
+    rms = jnp.where(good, rms_offset, 0.0)
+    return jnp.where(
+        good, lap + rms_weight * rms, time_budget + rms_weight * jnp.asarray(half_width)
+    )
+
+
+def corner_cutting_weight(track: Track, v):
+    """() [s/m] ``sqrt(T * integral(kappa^2 / v ds))``: the most lap time per metre of RMS
+    offset that cutting corners can buy at the speed profile ``v`` (M,) [m/s] on the track's
+    samples (docs/optimisation.md, "Ranking laps and drivers").
+
+    At a given speed along the centreline ``v(s)``, an offset ``n`` (left positive) shortens
+    the path by ``n kappa ds`` and saves ``dt = integral(n kappa / v ds)``; by the
+    Cauchy-Schwarz inequality that is at most ``RMS(n) sqrt(T) sqrt(integral(kappa^2 / v
+    ds))``, with ``RMS(n)^2 = integral(n^2 / v ds) / T`` the time-weighted mean square and
+    ``T = integral(ds / v)``. A tracking weight above this value makes every corner cut cost
+    more than the time it gains against tracking the centreline exactly.
+    """
+    v = jnp.asarray(v)
+    ds = track.ds
+    t = jnp.sum(ds / v)
+    return safe_sqrt(t * jnp.sum(track.curvature**2 / v * ds))
