@@ -65,9 +65,11 @@ def test_vehicle_delay_is_the_low_frequency_phase_slope(car, u):
 
 
 @pytest.mark.parametrize("profile, u", [("expert", 25.0), ("average", 30.0), ("novice", 20.0)])
-def test_both_loops_cross_over_at_the_phase_margin(car, profile, u):
-    """At the designed gains the curvature loop and the offset loop, built here from the
-    state-space model, the delay and the two lags, have |L| = 1 and the phase margin."""
+def test_both_loops_keep_the_crossover_models_margins(car, profile, u):
+    """At the designed gains the curvature loop, built here from the state-space model, the
+    delay and the two lags, keeps the phase margin and the gain margin pi / (pi - 2 pm) (2 at
+    45 deg, the crossover model's own), the gain margin binding at these speeds; the offset
+    loop through it has |L| = 1 and the phase margin."""
     d, im = _model(car, profile)
     im = _floats(im)
     g = design(d, im, u)
@@ -80,11 +82,25 @@ def test_both_loops_cross_over_at_the_phase_margin(car, profile, u):
     def act(w):
         return np.exp(-1j * w * tau) / ((1 + 1j * w * lag) * (1 + 1j * w * t_s))
 
+    def inner(w):
+        return kp * act(w) * _plant(im, u, w)[1] / u
+
+    # the phase of the curvature loop falls through -pi once: its phase crossover
+    w = np.exp(np.linspace(-3.0, 5.0, 20001))
+    phase = np.unwrap(np.angle([inner(x) for x in w]))
+    i = int(np.argmax(phase < -np.pi))
+    assert i > 0 and np.all(phase[i:] < -np.pi)
+    w180 = float(np.exp(np.interp(-np.pi, phase[i : i - 2 : -1], np.log(w[i : i - 2 : -1]))))
+    gm = np.pi / (np.pi - 2.0 * pm)
+    assert 1.0 / abs(inner(w180)) == pytest.approx(gm, rel=1e-3)  # the gain margin binds
+    # ... so the gain crossover comes earlier, with more than the phase margin
+    j = int(np.argmax(np.abs([inner(x) for x in w]) < 1.0))
+    assert phase[j] > -np.pi + pm + 0.05
+    # the phase-margin gain the design turned down: higher, crossing at omega_i
     wi = float(g.omega_i)
-    li = kp * act(wi) * _plant(im, u, wi)[1] / u
-    assert abs(li) == pytest.approx(1.0, rel=1e-4)  # the smooth ceilings: < 5e-5
-    # (the design reads the speed held smoothly above 1 m/s: 3e-5 m/s above u here)
+    li = act(wi) * _plant(im, u, wi)[1] / u
     assert np.angle(li) == pytest.approx(-np.pi + pm, abs=2e-5)
+    assert 1.0 / abs(li) > 1.2 * kp
 
     wc = float(g.omega_c)
     a_y, r = _plant(im, u, wc)

@@ -688,7 +688,8 @@ def _root_log(f, params):
 
 
 def crossover_gains(driver: DriverParams, model: InternalModel, u) -> CrossoverDesign:
-    """The ``"crossover"`` law's design at speed ``u``: both loops at the phase margin.
+    """The ``"crossover"`` law's design at speed ``u``: both loops keep the crossover
+    model's margins.
 
     Plant (the driver's internal model, :func:`vehicle_delay`): the steer reaches the car
     through ``A(s) = exp(-tau s) / ((1 + T s)(1 + T_s s))`` (reaction delay ``tau``,
@@ -696,9 +697,15 @@ def crossover_gains(driver: DriverParams, model: InternalModel, u) -> CrossoverD
     ``r`` as the linear single-track model says.
 
     1. **Curvature loop** (the ``K_p (kappa_ref - r / u)`` term, the driver's feel for the
-       yaw rate): ``L_i = K_p A G_r / u``. The driver takes the crossover ``omega_i`` where
-       ``arg(A G_r) = -pi + phase_margin`` and ``K_p = u / |A G_r(j omega_i)|`` there,
-       held smoothly below ``driver.kp`` (the ceiling).
+       yaw rate): ``L_i = K_p A G_r / u``. ``K_p`` is the smaller (smoothly) of the gain
+       that crosses over with the phase margin (``|L_i| = 1`` where ``arg(A G_r) = -pi +
+       phase_margin``, at ``omega_i``) and the gain that keeps the gain margin ``pi / (pi -
+       2 phase_margin)`` (2 at 45 deg: the crossover model's own, whose ``omega_c exp(-tau_e
+       s) / s`` crosses -pi at ``pi / (2 tau_e)``) where ``arg(A G_r) = -pi``, held smoothly
+       below ``driver.kp`` (the ceiling). With the phase margin alone the loop's gain margin
+       was 1.2-1.6 (the yaw response's lag and lead make its phase fall steeply past the
+       crossover): a believed mass or a tyre near its peak that raises the yaw gain by 20 %
+       made it oscillate, and the average driver spun on 4 of 7 setups of the thesis course.
     2. **Offset loop** (the desired decay ``d'' + 2 xi omega d' + omega^2 d = 0``):
        ``L_o = (omega^2 + 2 xi omega s) / s^2 * H`` with ``H = kappa_car / kappa_ref`` the
        closed curvature loop, ``H = A (G_a / u^2)(L_b + K_p) / (1 + L_i)`` (``L_b = L +
@@ -725,7 +732,13 @@ def crossover_gains(driver: DriverParams, model: InternalModel, u) -> CrossoverD
     p.update(lb=lb, gain=gain)
     tau_e = tau + lag + t_s + vehicle_delay(model, us)
     omega_i = jnp.exp(_root_log(_inner_margin, p))
-    p["kp"] = smooth_min(1.0 / _inner(omega_i, p)[0], driver.kp, 0.05)
+    # the gain margin the crossover model has at this phase margin: its open loop
+    # omega_c exp(-tau_e s) / s crosses -pi at pi / (2 tau_e), so GM = pi / (pi - 2 pm)
+    omega_180 = jnp.exp(_root_log(_inner_phase, p))
+    gain_margin = jnp.pi / (jnp.pi - 2.0 * pm)
+    kp_pm = 1.0 / _inner(omega_i, p)[0]
+    kp_gm = 1.0 / (gain_margin * _inner(omega_180, p)[0])
+    p["kp"] = smooth_min(smooth_min(kp_pm, kp_gm, 0.05), driver.kp, 0.05)
     omega_c = jnp.exp(_root_log(_outer_margin, p))
     omega = smooth_min(_omega_of(omega_c, p), driver.omega, 0.05)
     return CrossoverDesign(omega_c=omega_c, omega=omega, kp=p["kp"], omega_i=omega_i, tau_e=tau_e)
@@ -751,6 +764,10 @@ def _inner(w, p):  # A G_r / u: the curvature loop per unit K_p
 
 def _inner_margin(x, p):  # phase above -pi + margin of the curvature loop at w = exp(x)
     return _inner(jnp.exp(x), p)[1] + jnp.pi - p["pm"]
+
+
+def _inner_phase(x, p):  # phase above -pi of the curvature loop at w = exp(x)
+    return _inner(jnp.exp(x), p)[1] + jnp.pi
 
 
 def _closed(w, p):  # H = kappa_car / kappa_ref through the closed curvature loop
