@@ -17,7 +17,8 @@ s/m x the widest half-width; diffveh.sim.costs.ranking_cost). Printed:
 4. the ranking of the drivers by mean ranking cost, and by mean lap time where every
    profile's laps are all valid, on each track and share.
 
-Tracks: shipped names, CSV paths, or ``gen:SEED`` (a generated circuit,
+``--law crossover`` drives the human profiles with the crossover law (docs/driver.md) instead of
+their tuned one. Tracks: shipped names, CSV paths, or ``gen:SEED`` (a generated circuit,
 studies/generated_tracks.py). The raw setups go to ``--out`` (a new JSON file).
 
     python studies/skill_setup_tracks.py --track windsor_f463 --track Norisring \\
@@ -42,9 +43,12 @@ from studies.generated_tracks import write_circuit
 NOISELESS = ("limit", "machine")
 
 
-def run_track(track: str, profile: str, shares: str, seeds: int) -> list[dict]:
-    """The setups of one sweep, in the shape of ``sweep --seeds`` (one entry per share)."""
+def run_track(track: str, profile: str, shares: str, seeds: int, law=None) -> list[dict]:
+    """The setups of one sweep, in the shape of ``sweep --seeds`` (one entry per share);
+    ``law`` replaces the human profiles' law (the limit driver keeps its own)."""
     argv = ["--track", track, "--driver", profile, "--aggression"]
+    if law and profile not in NOISELESS:
+        argv += ["--law", law]
     argv += ["--param", f"roll_front_share={shares}"]
     if profile in NOISELESS:
         rows = cli_sweep(*argv)
@@ -76,6 +80,7 @@ def main(argv=None) -> int:
     ap.add_argument("--profiles", default="limit,expert,average,novice", help="most skilled first")
     ap.add_argument("--shares", default="0.3:0.78:7", help="roll_front_share values (LO:HI:N)")
     ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--law", help="the human profiles' lateral law (default: the profile's)")
     ap.add_argument("--out", help="a new JSON file for the setups")
     args = ap.parse_args(argv)
     if args.out and Path(args.out).exists():
@@ -92,7 +97,7 @@ def main(argv=None) -> int:
         name = t if t.startswith("gen:") else Path(t).stem
         data[name] = {}
         for p in profiles:
-            setups = run_track(path, p, args.shares, args.seeds)
+            setups = run_track(path, p, args.shares, args.seeds, args.law)
             data[name][p] = setups
             best = min(setups, key=lambda st: st["rank_cost_mean"])
             laps = [r["lap_time_s"] for r in best["laps"] if r["valid"]]
@@ -104,8 +109,8 @@ def main(argv=None) -> int:
                 flush=True,
             )
     if args.out:
-        Path(args.out).write_text(json.dumps({"shares": args.shares, "seeds": args.seeds,
-                                              "tracks": data}, indent=1))  # fmt: skip
+        meta = {"shares": args.shares, "seeds": args.seeds, "law": args.law}
+        Path(args.out).write_text(json.dumps({**meta, "tracks": data}, indent=1))
     tracks = list(data)
     shares = [st["roll_front_share"] for st in data[tracks[0]][profiles[0]]]
     excess = {  # [%] (profile, track) -> share -> excess of the ranking cost over the best
