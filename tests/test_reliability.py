@@ -184,6 +184,17 @@ def test_sweep_interrupted_prints_partial_rows(ring_csv, monkeypatch, capsys):
     assert rc == 130
     assert len(rows) == 2 and all(r["status"] == "interrupted" for r in rows)
     assert all(r["lap_time_s"] is None and not r["valid"] for r in rows)
+    # an unfinished lap ranks at the track's crawl budget (its length at 8 m/s + 20 s, to
+    # whole 30 s) + 10 s/m x its widest half-width, whatever the setup
+    import math
+
+    import diffveh
+
+    track, _ = diffveh.load_track(ring_csv)
+    crawl = 30.0 * math.ceil((float(track.length) / 8.0 + 20.0) / 30.0)
+    half = max(float(np.max(track.w_left)), float(np.max(track.w_right)))
+    for r in rows:  # (the budget rounds up to whole records: < 0.2 s)
+        assert r["rank_cost"] == pytest.approx(crawl + 10.0 * half, abs=0.2)
 
 
 def _sigint_when(cmd, marker: str, timeout=300.0):

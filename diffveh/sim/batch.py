@@ -393,7 +393,11 @@ def sweep(
     share = np.asarray(extra["roll_front_share"])
     t_prof = np.asarray(extra["profile_lap_time"])
     cost = np.asarray(jax.device_get(costs.objective(res.summary)))
-    time_budget = timing["n_steps"] * config.dt
+    # an invalid lap's ranking cost is the same for every driver and setup on this track:
+    # the budget to cover it at 8 m/s (+ 20 s, n_steps_for without limits), or the laps'
+    # own budget where a very slow target makes that longer (a valid lap finishes within it)
+    crawl = simulate.n_steps_for(float(track.length), dataclasses.replace(config, t_max=None))
+    time_budget = max(timing["n_steps"], crawl) * config.dt
     half_width = float(jnp.maximum(jnp.max(track.w_left), jnp.max(track.w_right)))
     rank = np.asarray(
         jax.device_get(
@@ -429,7 +433,7 @@ def sweep(
                 # budget if unfinished) + 10 s/m RMS offset + 1000 /m^2 track-limit penalty
                 "cost": metrics.finite_or_none(cost[i], 4),
                 # the bounded cost that ranks laps (costs.ranking_cost): lap time + 10 s/m
-                # RMS offset if valid, else the time budget + 10 s/m x the widest half-width
+                # RMS offset if valid, else the crawl budget + 10 s/m x the widest half-width
                 "rank_cost": metrics.finite_or_none(rank[i], 4),
                 "profile_lap_time_s": round(float(t_prof[i]), 4),
                 "dt_s": config.dt,
@@ -476,7 +480,7 @@ def seed_statistics(rows: list[dict], names: Sequence[str]) -> list[dict]:
     ``seeds``; ``valid_laps``, ``p_valid`` (the fraction of valid laps: completed, on track,
     not spun, finite); ``rank_cost_mean``, ``rank_cost_p90`` (the mean and 90th percentile
     over *every* seed of the ranking cost, :func:`diffveh.sim.costs.ranking_cost`: an invalid
-    lap costs the time budget plus 10 s/m x the widest half-width), which rank the setups;
+    lap costs the crawl budget plus 10 s/m x the widest half-width), which rank the setups;
     ``cost_mean``, ``cost_p90`` (the same of the optimiser's objective: an unfinished lap
     costs its time budget, one off track its unbounded track-limit penalty);
     ``lap_time_mean_s``, ``lap_time_p90_s``, ``rms_offset_mean_m`` over the valid laps (None
