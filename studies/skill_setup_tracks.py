@@ -19,10 +19,12 @@ s/m x the widest half-width; diffveh.sim.costs.ranking_cost). Printed:
 
 ``--law crossover`` drives the human profiles with the crossover law (docs/driver.md) instead of
 their tuned one. Tracks: shipped names, CSV paths, or ``gen:SEED`` (a generated circuit,
-studies/generated_tracks.py). The raw setups go to ``--out`` (a new JSON file).
+studies/generated_tracks.py). The raw setups go to ``--out`` (a new JSON file); ``--load``
+prints the tables of earlier runs again (merging their profiles per track).
 
     python studies/skill_setup_tracks.py --track windsor_f463 --track Norisring \\
         --track BrandsHatch --track gen:1 --track gen:2 --seeds 4 --out study.json
+    python studies/skill_setup_tracks.py --load study.json --load crossover.json
 """
 
 from __future__ import annotations
@@ -76,20 +78,30 @@ def _excess(costs: dict) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--track", action="append", required=True, help="name, CSV or gen:SEED")
+    ap.add_argument("--track", action="append", default=[], help="name, CSV or gen:SEED")
     ap.add_argument("--profiles", default="limit,expert,average,novice", help="most skilled first")
     ap.add_argument("--shares", default="0.3:0.78:7", help="roll_front_share values (LO:HI:N)")
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--law", help="the human profiles' lateral law (default: the profile's)")
     ap.add_argument("--out", help="a new JSON file for the setups")
+    ap.add_argument(
+        "--load",
+        action="append",
+        default=[],
+        help="the setups of an earlier --out instead of running (repeatable: the profiles of "
+        "each file are merged per track, later files last); --profiles picks and orders them",
+    )
     args = ap.parse_args(argv)
     if args.out and Path(args.out).exists():
         raise SystemExit(f"{args.out}: exists; give a new file name")
+    if not args.track and not args.load:
+        ap.error("give --track (run the sweeps) or --load (print an earlier run's tables)")
     profiles = args.profiles.split(",")
-    tmp = Path(tempfile.mkdtemp(prefix="diffveh-gen-"))
     data: dict = {}
-    print("| track | profile | P(valid) per share | best share | its lap [s] | seed spread [s] |")
-    print("|---|---|---|---|---|---|")
+    for f in args.load:
+        for t, per in json.loads(Path(f).read_text())["tracks"].items():
+            data.setdefault(t, {}).update(per)
+    tmp = Path(tempfile.mkdtemp(prefix="diffveh-gen-"))
     for t in args.track:
         path = (
             str(write_circuit(tmp / f"gen{t[4:]}.csv", int(t[4:]))) if t.startswith("gen:") else t
@@ -97,17 +109,20 @@ def main(argv=None) -> int:
         name = t if t.startswith("gen:") else Path(t).stem
         data[name] = {}
         for p in profiles:
-            setups = run_track(path, p, args.shares, args.seeds, args.law)
-            data[name][p] = setups
+            data[name][p] = run_track(path, p, args.shares, args.seeds, args.law)
+            print(f"{name}, {p}: done", file=sys.stderr, flush=True)
+    print("| track | profile | P(valid) per share | best share | its lap [s] | seed spread [s] |")
+    print("|---|---|---|---|---|---|")
+    for name, per in data.items():
+        for p in profiles:
+            setups = per[p]
             best = min(setups, key=lambda st: st["rank_cost_mean"])
             laps = [r["lap_time_s"] for r in best["laps"] if r["valid"]]
             spread = f"{statistics.stdev(laps):.3f}" if len(laps) > 1 else "-"
             lap = f"{best['lap_time_mean_s']:.3f}" if best["lap_time_mean_s"] else "-"
             pv = " ".join(f"{st['p_valid']:.2f}" for st in setups)
-            print(
-                f"| {name} | {p} | {pv} | {best['roll_front_share']:.2f} | {lap} | {spread} |",
-                flush=True,
-            )
+            where = f"{best['roll_front_share']:.2f}" if best["p_valid"] > 0 else "none valid"
+            print(f"| {name} | {p} | {pv} | {where} | {lap} | {spread} |")
     if args.out:
         meta = {"shares": args.shares, "seeds": args.seeds, "law": args.law}
         Path(args.out).write_text(json.dumps({**meta, "tracks": data}, indent=1))
@@ -121,7 +136,12 @@ def main(argv=None) -> int:
     print("\n| profile | best share per track | robust share (mean excess over tracks) |")
     print("|---|---|---|")
     for p in profiles:
-        per = " ".join(f"{min(excess[p, t], key=excess[p, t].get):.2f}" for t in tracks)
+        per = " ".join(
+            f"{min(excess[p, t], key=excess[p, t].get):.2f}"
+            if any(st["p_valid"] > 0 for st in data[t][p])
+            else "-"
+            for t in tracks
+        )
         mean = {s: statistics.mean(excess[p, t][s] for t in tracks) for s in shares}
         rob = min(mean, key=mean.get)
         print(f"| {p} | {per} | {rob:.2f} ({mean[rob]:.2f} %) |")
