@@ -35,10 +35,11 @@ believed wheelbase ``L = a + b`` and understeer gradient ``K_us`` [rad per m/s^2
   believed mass barely changes it.
 * ``"crossover"``: Heilmeier's law with ``omega`` and ``K_p`` *designed* by the driver
   from its internal model, its delay and lag at the current speed (:func:`crossover_gains`:
-  both loops keep the phase margin ``phase_margin``, the crossover model of McRuer and Jex
-  1967), through a gain schedule over the speed built once per lap
-  (:func:`with_gain_schedule`); ``xi`` stays the driver's and ``omega``, ``kp`` are ceilings.
-  The driver also reads the road ``(reaction_delay_s + steer_lag_s) u`` further ahead.
+  both loops keep the phase margin ``phase_margin`` and the curvature loop the gain margin
+  ``pi / (pi - 2 phase_margin)``, the crossover model of McRuer and Jex 1967), through a
+  gain schedule over the speed built once per lap (:func:`with_gain_schedule`); ``xi`` stays
+  the driver's and ``omega``, ``kp`` are ceilings. The driver also reads the road
+  ``(reaction_delay_s + steer_lag_s) u`` further ahead.
   Experimental: docs/driver.md, "The crossover law", says where it stands.
 * ``"eom"``: the Windsor lap simulator's driver (EoM_F463.jl), the ancestor's, for
   cross-checks: ``delta = L kappa_t - 1.1 dpsi - 0.1 d`` through a first-order lag of
