@@ -104,18 +104,20 @@ def objective(res: LapResult, weights: CostWeights = CostWeights()):
     )
 
 
-def ranking_cost(lap_time, rms_offset, valid, time_budget, half_width, rms_weight=10.0):
+def ranking_cost(
+    lap_time, rms_offset, valid, time_budget, half_width, rms_weight=CostWeights.rms_offset
+):
     """() [s] the cost that ranks laps (docs/optimisation.md, "Ranking laps and drivers").
 
-    A valid lap costs its lap time plus ``rms_weight`` [s/m] times its RMS offset; an invalid
-    one (unfinished, off track, spun or non-finite) costs the time budget ``time_budget`` [s]
-    plus ``rms_weight`` times the track's widest half-width ``half_width`` [m]: more than any
-    valid lap can cost (a valid lap finishes within the budget and keeps its mass centre
-    within the half-width, so its RMS offset is at most that), and bounded, unlike the
-    objective's track-limit penalty (10^5-10^8 s for a car that leaves the track by tens of
-    metres before it is retired). The mean over noise seeds is then the expected cost of a
-    lap with a did-not-finish costed as the time budget. Not differentiable across the valid
-    / invalid switch: it ranks, the optimiser differentiates :func:`objective`.
+    A valid lap costs its lap time plus ``rms_weight`` [s/m] (the objective's, 10) times its RMS
+    offset; an invalid one (unfinished, off track, spun or non-finite) costs the time budget
+    ``time_budget`` [s] plus ``rms_weight`` times the track's widest half-width ``half_width``
+    [m]: more than any valid lap can cost (a valid lap finishes within the budget and keeps its
+    mass centre within the half-width, so its RMS offset is at most that), and bounded, unlike
+    the objective's track-limit penalty (10^5-10^8 s for a car that leaves the track by tens of
+    metres before it is retired). The mean over noise seeds is then the expected cost of a lap
+    with a did-not-finish costed as the time budget. Not differentiable across the valid /
+    invalid switch: it ranks, the optimiser differentiates :func:`objective`.
 
     Example:
         >>> float(ranking_cost(100.0, 0.2, True, 150.0, 5.0))   # 100 s + 10 s/m * 0.2 m
