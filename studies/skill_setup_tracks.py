@@ -6,8 +6,8 @@ For each track and profile, one ``diffveh sweep --driver P --aggression --param
 roll_front_share=... [--seeds N]`` (the command line a user runs: Euler 2 ms, float32, each
 setup on its own car's QSS profile at the profile's aggression; the limit driver has no
 noise and runs once per share). Every setup is ranked by its mean ranking cost over the seeds
-(``rank_cost_mean``: lap time + 10 s/m RMS offset, an invalid lap costs the time budget + 10
-s/m x the widest half-width; diffveh.sim.costs.ranking_cost). Printed:
+(``rank_cost_mean``: lap time + 10 s/m RMS offset, an invalid lap costs the track's crawl
+budget + 10 s/m x the widest half-width; diffveh.sim.costs.ranking_cost). Printed:
 
 1. per track and profile: P(valid) per share, the best share, its mean lap time and the
    spread of the lap time over the seeds;
@@ -39,6 +39,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from diffveh.sim import batch
 from studies.cli_sweep import cli_sweep
 from studies.generated_tracks import write_circuit
 
@@ -52,21 +53,8 @@ def run_track(track: str, profile: str, shares: str, seeds: int, law=None) -> li
     if law and profile not in NOISELESS:
         argv += ["--law", law]
     argv += ["--param", f"roll_front_share={shares}"]
-    if profile in NOISELESS:
-        rows = cli_sweep(*argv)
-        return [
-            {
-                "roll_front_share": r["roll_front_share"],
-                "seeds": 1,
-                "p_valid": float(r["valid"]),
-                "rank_cost_mean": r["rank_cost"],
-                "rank_cost_p90": r["rank_cost"],
-                "lap_time_mean_s": r["lap_time_s"] if r["valid"] else None,
-                "rms_offset_mean_m": r["rms_offset_m"] if r["valid"] else None,
-                "laps": [r],
-            }
-            for r in rows
-        ]
+    if profile in NOISELESS:  # one lap per share: each its own "setup" of one seed
+        return batch.seed_statistics(cli_sweep(*argv), ["roll_front_share"])
     return cli_sweep(*argv, "--seeds", str(seeds))
 
 
