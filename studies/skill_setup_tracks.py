@@ -85,6 +85,9 @@ def main(argv=None) -> int:
     if not args.track and not args.load:
         ap.error("give --track (run the sweeps) or --load (print an earlier run's tables)")
     profiles = args.profiles.split(",")
+    for t in args.track:  # before any sweep runs
+        if t.startswith("gen:") and not t[4:].isdigit():
+            ap.error(f"--track {t}: expected gen:SEED with SEED a whole number >= 0")
     data: dict = {}
     for f in args.load:
         for t, per in json.loads(Path(f).read_text())["tracks"].items():
