@@ -142,9 +142,10 @@ def test_chunked_lap_is_the_lap_of_simulate_lap_and_stops_when_interrupted(ring)
     )
 
 
-def _interrupt_after(monkeypatch, n_chunks: int):
-    """Make the n-th chunk of any chunked run end with a KeyboardInterrupt (as Ctrl-C), with
-    chunks short enough that a lap of the test ring takes several."""
+def _interrupt_after(monkeypatch, n_chunks: int, sig: int | None = None):
+    """Make the n-th chunk of any chunked run end with a KeyboardInterrupt (as Ctrl-C), or
+    with the signal ``sig`` raised, with chunks short enough that a lap of the test ring
+    takes several."""
     real = chunked.run_chunks
     monkeypatch.setattr(chunked, "CHUNK_STEPS", 1000)
 
@@ -153,6 +154,8 @@ def _interrupt_after(monkeypatch, n_chunks: int):
             if on_chunk is not None:
                 on_chunk(k, c)
             if k == n_chunks:
+                if sig is not None:
+                    signal.raise_signal(sig)  # the command line's handler raises
                 raise KeyboardInterrupt
 
         return real(advance, carry, total, done=done, on_chunk=on, **kw)
@@ -174,6 +177,40 @@ def test_lap_interrupted_writes_a_partial_result_marked_interrupted(
     saved = _strict((out / "lap.json").read_text())
     assert saved["status"] == "interrupted" and saved["steps_run"] == printed["steps_run"]
     assert (out / "lap.csv").stat().st_size > 0
+
+
+def test_lap_stopped_by_sigterm_keeps_its_partial_result_and_exits_143(
+    ring_csv, tmp_path, monkeypatch, capsys
+):
+    """Issue 27, case 4: SIGTERM (``timeout``, a container stop, a batch scheduler) ended a lap
+    at once with status 143, nothing kept; now it is handled like Ctrl-C."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals are delivered to the main thread only")
+    _interrupt_after(monkeypatch, 2, signal.SIGTERM)
+    out = tmp_path / "term"
+    rc = main(["lap", "--track", ring_csv, "--json", "--out", str(out)])
+    printed = _strict(capsys.readouterr().out)
+    assert rc == 143
+    assert printed["status"] == "interrupted" and printed["lap_time_s"] is None
+    assert _strict((out / "lap.json").read_text())["status"] == "interrupted"
+
+
+def test_lap_json_names_the_files_that_belong_to_it(ring_csv, tmp_path, capsys):
+    """Issue 27, case 14: ``lap.json`` lists its CSV and figure (it was written first)."""
+    out = tmp_path / "named"
+    (out).mkdir()
+    (out / "lap.csv").write_text("the user's")  # taken: the lap's CSV goes beside it
+    rc = main(["lap", "--track", ring_csv, "--json", "--out", str(out), "--plot",
+               str(tmp_path / "lap.png")])  # fmt: skip
+    assert rc == 0
+    printed = _strict(capsys.readouterr().out)
+    saved = _strict((out / "lap.json").read_text())
+    assert saved["csv_file"] == str(out / "lap-1.csv") == printed["csv_file"]
+    assert saved["plot_file"] == str(tmp_path / "lap.png") == printed["plot_file"]
+    assert printed["json_file"] == str(out / "lap.json")
+    assert (out / "lap.csv").read_text() == "the user's"
 
 
 @pytest.mark.slow

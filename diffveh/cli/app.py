@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 
 from diffveh.io import track_io
@@ -129,6 +130,11 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exit_:  # --help (0) or a usage error (2, already one line)
         return int(exit_.code or 0)
+    try:  # before XLA starts: an unknown flag would end the process with a fatal log line
+        xla.check_flags()
+    except ValueError as err:
+        print(f"diffveh: error: {_one_line(err)}", file=sys.stderr)
+        return 2
     xla.configure()
     if argv is None:
         # the command line itself (in-process callers keep their own environment and JAX
@@ -140,34 +146,94 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from diffveh.cli.interrupt import watchdog
+    from diffveh.cli import interrupt
 
-    with watchdog():
+    stdout = sys.stdout
+    guard = sys.stdout = _PipeGuard(stdout)
+    try:
+        rc = _run(args, interrupt)
+    finally:
+        sys.stdout = stdout
+    # the reader of our output went away (``diffveh tracks | head -n 1``): what was to be
+    # written to files was written; exit as a process SIGPIPE ended, quietly
+    return 128 + signal.SIGPIPE if guard.broken and rc == 0 else rc
+
+
+def _run(args, interrupt) -> int:
+    with interrupt.watchdog():
         try:
-            return int(args.func(args) or 0)
+            rc = int(args.func(args) or 0)
+            # a command that kept its partial result after an interrupt returns 130; the
+            # status is the signal's (143 for SIGTERM, 129 for SIGHUP)
+            return interrupt.exit_status() if rc == 130 else rc
         except (UserError, ValueError, OSError) as err:  # OSError: FileNotFound, Permission...
             print(f"diffveh: error: {_one_line(err)}", file=sys.stderr)
             return 2
-        except KeyboardInterrupt:
-            print("diffveh: interrupted", file=sys.stderr)
-            return 130
+        except KeyboardInterrupt as err:
+            name = getattr(err, "signum", None)
+            why = "" if name in (None, signal.SIGINT) else f" ({signal.Signals(name).name})"
+            print(f"diffveh: interrupted{why}", file=sys.stderr)
+            return interrupt.exit_status(err)
 
 
 def console_main() -> None:
     """The ``diffveh`` command: :func:`main`, then exit with its status.
 
-    After an interrupt (status 130) the process ends at once, once its output is flushed:
+    After an interrupt (status 130; 143 / 129 for SIGTERM / SIGHUP) the process ends at once,
+    once its output is flushed:
     the normal interpreter shutdown can race XLA's compiler threads that the interrupt left
     running (a segmentation fault at exit, seen when Ctrl-C hit a compilation).
     """
     import os
 
+    from diffveh.cli.interrupt import SIGNALS
+
     rc = main()
-    if rc == 130:
+    if rc in {128 + sig for sig in SIGNALS}:
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(130)
+        os._exit(rc)
     sys.exit(rc)
+
+
+class _PipeGuard:
+    """``sys.stdout`` that outlives its reader: after a broken pipe (the reader closed it:
+    ``| head``, ``| true``) further output is dropped instead of raising, so a command still
+    writes its files and ends normally; ``broken`` says it happened."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.broken = False
+
+    def write(self, text: str) -> int:
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self._broke()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._broke()
+
+    def _broke(self) -> None:
+        self.broken = True
+        # what is still buffered goes nowhere, and so does the interpreter's flush at exit
+        import os
+
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
 
 
 def _one_line(err: Exception) -> str:
@@ -178,8 +244,32 @@ def _one_line(err: Exception) -> str:
     return " ".join(text.split())
 
 
+class _StoreOnce(argparse._StoreAction):
+    """A single-value option given twice (``--track Monza --track windsor_f463``) is refused,
+    where argparse would silently keep the last."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        given = namespace.__dict__.setdefault("_given_once", set())
+        if self.dest in given:
+            names = "/".join(self.option_strings)
+            parser.error(f"{names} given more than once; give it once")
+        given.add(self.dest)
+        super().__call__(parser, namespace, values, option_string)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with its usage errors on one ``diffveh: error:`` line (exit status 2)."""
+    """argparse with its usage errors on one ``diffveh: error:`` line (exit status 2), and
+    single-value options refused when repeated (:class:`_StoreOnce`)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.register("action", None, _StoreOnce)
+        self.register("action", "store", _StoreOnce)
+
+    def parse_args(self, args=None, namespace=None):
+        parsed = super().parse_args(args, namespace)
+        parsed.__dict__.pop("_given_once", None)
+        return parsed
 
     def error(self, message):
         hint = f" (see {self.prog} --help)"

@@ -105,3 +105,59 @@ def enable_cache(environ: Mapping[str, str] | None = None) -> str | None:
     # every lap piece and helper program, not only the slow ones
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
     return folder
+
+
+#: The XLA flags diffveh itself sets or documents (``XLA_FLAGS`` holding only these is not
+#: checked further).
+KNOWN_OPTIONS = (OPTION, DEVICES_OPTION)
+
+
+def check_flags(environ: Mapping[str, str] | None = None, *, timeout_s: float = 120.0) -> None:
+    """Refuse an ``XLA_FLAGS`` that XLA would end the process over, before it does.
+
+    XLA parses ``XLA_FLAGS`` when its backend starts and, on a flag it does not know, prints a
+    fatal log line and exits (status 1): no message a user can act on, nothing kept. Each
+    word must be ``--name`` or ``--name=value``; a flag other than :data:`KNOWN_OPTIONS` is
+    tried in a child process (about 2 s, only then), whose complaint becomes the message.
+
+    Raises:
+        ValueError: naming ``XLA_FLAGS``, the word or XLA's complaint, and what is expected.
+
+    Example:
+        >>> check_flags({"XLA_FLAGS": "--xla_force_host_platform_device_count=2"})
+        >>> try:
+        ...     check_flags({"XLA_FLAGS": "force_devices=2"})
+        ... except ValueError as err:
+        ...     print(err)
+        XLA_FLAGS: 'force_devices=2' is not an XLA flag; expected words like --name=value
+    """
+    env = os.environ if environ is None else environ
+    words = env.get("XLA_FLAGS", "").split()
+    for word in words:
+        if not word.startswith("--") or len(word) < 3:
+            raise ValueError(
+                f"XLA_FLAGS: {word!r} is not an XLA flag; expected words like --name=value"
+            )
+    if all(word.split("=", 1)[0] in KNOWN_OPTIONS for word in words):
+        return
+    import subprocess
+    import sys
+
+    probe = "import jax; jax.devices()"
+    try:
+        run = subprocess.run(
+            [sys.executable, "-c", probe],
+            env=dict(env),
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            check=False,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return  # cannot tell; XLA itself will say
+    if run.returncode == 0:
+        return
+    lines = [line for line in run.stderr.splitlines() if "XLA_FLAGS" in line]
+    said = (lines or run.stderr.strip().splitlines() or ["XLA did not start"])[-1]
+    said = said.split("] ", 1)[-1].strip()  # drop the log line's prefix
+    raise ValueError(f"XLA_FLAGS: {said}; correct or remove it (XLA_FLAGS={env['XLA_FLAGS']!r})")
