@@ -53,7 +53,7 @@ def test_track_plot_writes_new_files_and_never_overwrites(capsys, tmp_path):
         (["track-plot", "Nowhere", "--out", "x.png"], "not a shipped track"),
         (["track-plot", "missing.csv", "--out", "x.png"], "not found"),
         (["track-plot", "Monza", "--out", "x.txt"], "ending in .png"),
-        (["track-plot", "Monza", "--out", "x.png", "--a-lat-max", "-3"], "a_lat_max"),
+        (["track-plot", "Monza", "--out", "x.png", "--a-lat-max", "-3"], "--a-lat-max -3"),
     ],
 )
 def test_bad_input_gives_one_line_and_status_2(capsys, tmp_path, monkeypatch, argv, match):

@@ -66,7 +66,10 @@ def load_car(args):
 
     car = params_io.get_vehicle(args.vehicle)
     if args.roll_front_share is not None:
-        car = balance.with_roll_front_share(car, args.roll_front_share)
+        try:
+            car = balance.with_roll_front_share(car, args.roll_front_share)
+        except ValueError as err:  # name the flag the user typed
+            raise ValueError(f"--roll-front-share {args.roll_front_share:g}: {err}") from None
     return car
 
 
@@ -202,16 +205,16 @@ def cmd_lap(args) -> int:
     phases.close()
     try:
         if args.out:
-            out = Path(args.out)
-            summary["json_file"] = str(output.write_new_json(out / "lap.json", summary))
             csv = report.histories_csv(res)
-            summary["csv_file"] = str(output.write_new_text(out / "lap.csv", csv))
+            summary["csv_file"] = str(output.write_new_text(Path(args.out) / "lap.csv", csv))
         if plot:
             from diffveh.plot import lap as plot_lap
 
             title = f"{raw.name}, {args.vehicle}, driver {args.driver} ({drv.law} law)"
             fig = plot_lap.lap_figure(res, track, title)
             summary["plot_file"] = str(output.save_figure(fig, args.plot))
+        if args.out:  # last, so that it names the CSV and figure that belong to it
+            summary["json_file"] = str(output.write_new_json(Path(args.out) / "lap.json", summary))
     except OSError as err:  # the result is printed before the error: nothing computed is lost
         _print_lap(args, summary)
         raise ValueError(f"{err}; the lap's summary is printed above") from None

@@ -61,7 +61,20 @@ def limits_from_args(args):
     d = sp.SpeedProfileParams()
     vals = {f: getattr(args, f) for f, _, _ in _LIMIT_FLAGS}
     vals = {k: (getattr(d, k) if v is None else v) for k, v in vals.items()}
+    check_limit_flags(vals)
     return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
+
+
+def check_limit_flags(vals: dict) -> None:
+    """The limit flags given (field name -> value) within their bounds, each refused by the
+    flag the user typed (``--v-max 500: expected a value in [2, 120] [m/s]``)."""
+    from diffveh.driving import speed_profile as sp
+
+    for field, flag, help_text in _LIMIT_FLAGS:
+        if field in vals and not sp.BOUNDS[field][0] <= vals[field] <= sp.BOUNDS[field][1]:
+            lo, hi = sp.BOUNDS[field]
+            unit = help_text.split("]")[0] + "]"
+            raise ValueError(f"{flag} {vals[field]:g}: expected a value in [{lo:g}, {hi:g}] {unit}")
 
 
 #: [s] The shortest ``--dt`` accepted: 0.1 us (a lap would be ~1e9 steps, which the size
@@ -489,6 +502,7 @@ def _resolve_optimise_args(args):
         )
     rio.check_new_out(args.out)
     given_limits = {f: getattr(args, f) for f, _, _ in _LIMIT_FLAGS if getattr(args, f) is not None}
+    check_limit_flags(given_limits)
     if args.resume is None:
         if not args.track:
             raise ValueError("--track: required (unless continuing a run with --resume)")
@@ -604,6 +618,11 @@ def run_optimise(args) -> int:
         print(dumps(summary))
     else:
         print(format_summary(summary))
+    if res.get("write_error"):  # the summary first, then why the results are elsewhere
+        saved = res["files"].get("results")
+        kept = f"; saved them to {saved}" if saved else "; the checkpoint in the folder is kept"
+        print(f"diffveh: error: {res['write_error']}{kept}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -623,6 +642,8 @@ def optimise_summary(res: dict) -> dict:
         "final": fin and {k: fin.get(k) for k in ("step", "params", "cost", "lap_time_s")},
         "files": res.get("files", {}),
     }
+    if res.get("write_error"):
+        out["write_error"] = res["write_error"]
     if ini and best and ini.get("lap_time_s") and best.get("lap_time_s"):
         out["lap_time_gain_s"] = round(ini["lap_time_s"] - best["lap_time_s"], 4)
     return out
