@@ -407,13 +407,17 @@ class Adam:
         """
         if steps < 0:
             raise ValueError(f"steps: expected a non-negative integer, got {steps}")
+        from diffveh.cli.progress import redraws
+
         history = list(history or [])
+        # a bar on a terminal; one plain line per step in a log file (no \r frames)
+        lines = progress and not redraws(sys.stderr)
         bar = tqdm(
             total=steps,
             desc=label.strip() or None,
             unit="step",
             file=sys.stderr,
-            disable=not progress,
+            disable=not progress or lines,
             dynamic_ncols=True,
         )
         status = "max_steps"
@@ -443,6 +447,8 @@ class Adam:
                     text += "" if is_valid_lap(entry) else " (invalid lap)"
                     text += f" best {best['cost']:.4f}" if best else ""
                     bar.set_postfix_str(text, refresh=False)
+                    if lines:
+                        print(f"{label}step {i + 1}/{steps}: {text}", file=sys.stderr, flush=True)
                 bar.update(1)
                 if on_step is not None:
                     on_step(OptRun(history, state, "running", best_entry(history)))

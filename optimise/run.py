@@ -295,8 +295,47 @@ class SetupOptimiser:
         skill = float(self.driver(skill).multipliers.mass)
         if steps < 0:
             raise ValueError(f"--steps {steps}: expected a non-negative number of steps")
-        if out_dir is not None:
-            out_dir = rio.check_new_out(out_dir)
+        claim = None
+        if out_dir is not None:  # held from here to the end: a second run is refused
+            claim = rio.claim_out(out_dir)
+            out_dir = claim.out
+        try:
+            return self._run(
+                skill,
+                steps,
+                out_dir,
+                resume,
+                resumed_from,
+                x0,
+                lr,
+                lr_final,
+                tol,
+                patience,
+                checkpoint_every,
+                plots,
+                progress,
+            )
+        finally:
+            if claim is not None:
+                claim.release()
+
+    def _run(
+        self,
+        skill,
+        steps,
+        out_dir,
+        resume,
+        resumed_from,
+        x0,
+        lr,
+        lr_final,
+        tol,
+        patience,
+        checkpoint_every,
+        plots,
+        progress,
+    ) -> dict:
+        """:meth:`run` in a claimed folder."""
         args = self.args(skill)
         history: list = []
         initial = None
@@ -396,29 +435,36 @@ class SetupOptimiser:
             plot_error = None
             if plots and not interrupted:
                 try:  # figures first, so that results.json lists them ...
-                    files.update(self._plots(out_dir, results, lap0, best_lap))
+                    self._plots(out_dir, results, lap0, best_lap, files)
                 except Exception as err:  # ... but never lose the results to a plotting error
                     plot_error = err
-                    results["plot_error"] = repr(err)
-            results["files"] = dict(files)
-            written = rio.write_results(out_dir, results)
-            results["files"]["results"] = str(written)
-            (Path(out_dir) / rio.CHECKPOINT).unlink(missing_ok=True)
-            for f in [*files.values(), str(written)]:
+                    results["plot_error"] = str(err)
+            results["files"] = dict(files)  # every figure written, even before a failure
+            try:
+                written = rio.write_results(out_dir, results)
+            except OSError as err:  # a full disk, a name taken meanwhile: keep the checkpoint
+                results["write_error"] = str(err)
+                written = rio.write_results_elsewhere(out_dir, results)
+                results["files"]["results"] = None if written is None else str(written)
+                where = "nowhere" if written is None else str(written)
+                _say(f"could not write the results ({err}); saved them to {where}", True)
+            else:
+                results["files"]["results"] = str(written)
+                (Path(out_dir) / rio.CHECKPOINT).unlink(missing_ok=True)
+            for f in [*files.values(), *([str(written)] if written else [])]:
                 _say(f"wrote {f}", progress)
-            if plot_error is not None:
+            if plot_error is not None and "write_error" not in results:
                 raise plot_error
         if interrupted:
             raise KeyboardInterrupt
         return results
 
-    def _plots(self, out_dir, results, lap0, lap1) -> dict:
+    def _plots(self, out_dir, results, lap0, lap1, files: dict) -> dict:
         from diffveh.io.output import save_figure
         from diffveh.plot import lap as plot_lap
         from optimise import plots
 
-        out = Path(out_dir)
-        files = {}
+        out = Path(out_dir)  # ``files`` gets each figure as it is written
         fig = plots.convergence_figure(results)
         files["convergence_plot"] = str(save_figure(fig, out / "convergence.png"))
         skill = results["driver_skill"]

@@ -119,6 +119,19 @@ def test_adam_converges_and_stops_early(car):
         assert a["params"] == pytest.approx(b["params"], rel=1e-12)
 
 
+def test_progress_into_a_log_is_one_plain_line_per_step(car, capsys):
+    """Issue 27, case 14: stderr not a terminal (a log file) gets a line per step, not the
+    progress bar's carriage-return frames."""
+    space = S.Space.create(["xi", "omega"], car)
+    adam = Adam(_quadratic([1.3, 2.2]), space, lr=0.2)
+    adam.run((), 3, adam.init([0.5, 4.0]), progress=True, tol=0.0, label="skill 1 ")
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    lines = err.strip().splitlines()
+    assert [ln.split(":")[0] for ln in lines] == [f"skill 1 step {i}/3" for i in (1, 2, 3)]
+    assert all(" cost " in ln for ln in lines)
+
+
 def test_best_ignores_invalid_laps():
     hist = [
         {"step": 0, "cost": 3.0, "completed": True, "off_track": False},
@@ -375,6 +388,29 @@ def test_refuses_to_overwrite_results(opt, straight_run):
     assert (out / "results.json").read_bytes() == before
 
 
+def test_a_failed_final_write_keeps_the_checkpoint_and_saves_elsewhere(
+    opt, tmp_path, monkeypatch, capsys
+):
+    """Issue 27, cases 1 and 10: the final ``results.json`` cannot be written (a full disk, a
+    name taken meanwhile): the checkpoint stays, the results go to a new name that is
+    printed, and the run returns them (before: the checkpoint was deleted first or the run
+    raised after all its steps)."""
+
+    def full(out_dir, results):
+        raise OSError(f"{out_dir}/results.json: cannot write it (No space left on device)")
+
+    monkeypatch.setattr(rio, "write_results", full)
+    out = tmp_path / "full"
+    res = opt.run(skill=1.0, steps=1, out_dir=out, tol=0.0, plots=False, checkpoint_every=1)
+    assert "No space left" in res["write_error"]
+    assert (out / rio.CHECKPOINT).exists()  # kept
+    saved = out / "results-1.json"
+    assert res["files"]["results"] == str(saved)
+    assert json.loads(saved.read_text())["state"]["step"] == 1
+    assert f"saved them to {saved}" in capsys.readouterr().err
+    assert not (out / rio.LOCK).exists()  # the claim is released
+
+
 def test_resume_continues_exactly(opt, straight_run, tmp_path):
     res4, _ = straight_run
     first = opt.run(
@@ -500,7 +536,7 @@ def _parser():
         (["optimise", "--out", "X"], "--track: required"),
         (
             ["optimise", "--track", "windsor_f463", "--a-lat-max", "99", "--out", "X"],
-            "a_lat_max = 99.0 is outside its range",
+            "--a-lat-max 99: expected a value in [1, 30] [m/s^2]",
         ),
     ],
 )

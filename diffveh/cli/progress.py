@@ -24,6 +24,31 @@ import sys
 
 from tqdm.auto import tqdm
 
+#: Fewest terminal columns a redrawn bar needs; a narrower (or 0-column) terminal gets the
+#: plain lines a log gets.
+MIN_BAR_COLUMNS = 40
+
+
+def redraws(stream) -> bool:
+    """Whether progress on ``stream`` can redraw in place: a terminal at least
+    :data:`MIN_BAR_COLUMNS` wide. Elsewhere (a log file, a pipe, CI, a 0-column terminal)
+    progress is written as plain lines.
+
+    Example:
+        >>> import io
+        >>> redraws(io.StringIO())
+        False
+    """
+    if not bool(getattr(stream, "isatty", lambda: False)()):
+        return False
+    import os
+
+    try:
+        columns = os.get_terminal_size(stream.fileno()).columns
+    except (OSError, ValueError, AttributeError):
+        return False
+    return columns >= MIN_BAR_COLUMNS
+
 
 class Phases:
     """A bar of ``total`` phases named ``desc`` (stderr by default).
@@ -39,7 +64,7 @@ class Phases:
         self.desc = desc
         self.stream = sys.stderr if stream is None else stream
         self.silent = enabled is False
-        tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        tty = redraws(self.stream)
         self.bar = None
         if enabled is not False and (enabled or tty):
             self.bar = tqdm(
@@ -79,7 +104,7 @@ def steps_bar(desc: str, total: int, stream=None):
     """A tqdm bar of ``total`` integrator steps (rate, time left) on a terminal; a disabled
     one otherwise (the phase lines say enough in a log)."""
     stream = sys.stderr if stream is None else stream
-    tty = bool(getattr(stream, "isatty", lambda: False)())
+    tty = redraws(stream)
     return tqdm(
         total=total,
         desc=desc,

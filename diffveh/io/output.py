@@ -107,6 +107,22 @@ def _check_writable_folder(folder: Path, flag: str, target: Path, *, create: boo
     os.unlink(probe)
 
 
+def named_os_error(err: OSError, target: Path) -> OSError:
+    """``err`` as an ``OSError`` whose message names ``target`` (the file asked for, not a
+    temporary one), keeping its ``errno``: ``[Errno 28] No space left on device`` names no
+    file.
+
+    Example:
+        >>> import errno
+        >>> e = named_os_error(OSError(errno.ENOSPC, "No space left on device"), Path("a.png"))
+        >>> str(e), e.errno == errno.ENOSPC
+        ('a.png: cannot write it (No space left on device)', True)
+    """
+    named = OSError(f"{target}: cannot write it ({err.strerror or err})")
+    named.errno = err.errno
+    return named
+
+
 def write_new_bytes(path: str | os.PathLike, data: bytes, *, exact: bool = False) -> Path:
     """Atomically write ``data`` to a new file at ``path`` (or a free name beside it).
 
@@ -127,14 +143,17 @@ def write_new_bytes(path: str | os.PathLike, data: bytes, *, exact: bool = False
     except FileExistsError:
         raise
     except OSError as err:  # name the file asked for, not the temporary one
-        raise OSError(f"{target}: cannot write it ({err.strerror or err})") from None
+        raise named_os_error(err, target) from None
     tmp = Path(tmp_name)
     try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        try:
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as err:  # a full disk, a quota: name the file asked for
+            raise named_os_error(err, target) from None
         if exact:
             try:
                 os.link(tmp, target)
