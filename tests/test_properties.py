@@ -24,6 +24,13 @@ exist (every other input is validated first and the command must stop at the tra
 simulation), and ``steady-state`` with an invalid radius and a missing vehicle file (a valid
 run costs 15-30 s). No generated command runs a lap simulation or an optimisation.
 
+The track reader's own rules (docs/physics.md sec. 6) are checked on generated files too,
+through :func:`diffveh.io.track_io.read_track_csv` where a file is accepted (no processing) and
+through ``lap --dry-run`` where it is refused: a header names the columns in any order and
+under any alias (the same track as the canonical order), an unknown name is refused, an open
+curve is refused unless ``close=True``, and more than ``MAX_POINTS`` points are refused at the
+first point too many.
+
 Profiles (environment variable ``HYPOTHESIS_PROFILE``): ``ci`` (the default; derandomized, so
 reproducible, 100 examples per test, no example database) and ``dev`` (1000 examples per test,
 random, with the local example database).
@@ -38,10 +45,12 @@ import io
 import json
 import math
 import os
+import re
 import shlex
 import tempfile
 import warnings
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -51,7 +60,7 @@ from hypothesis.control import currently_in_test_context
 from hypothesis.control import note as _hypothesis_note
 
 from diffveh.cli.app import main
-from diffveh.io import params_io
+from diffveh.io import params_io, track_io
 
 _HEALTH = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.large_base_example]
 settings.register_profile(
@@ -330,6 +339,7 @@ CORRUPTIONS = (
 BAD_COORDINATES = ("nan", "NaN", "inf", "-inf", "", "abc", "1e309", "--1", "1e300", "-1e300")
 BAD_WIDTHS = ("-1.5", "0", "-0", "0.0", "nan", "inf", "1e300", "1e-300", "abc", "-inf")
 HEADER_4 = "x_m,y_m,w_tr_right_m,w_tr_left_m"
+HEADERS = {2: "x_m,y_m", 3: "x_m,y_m,z_m", 4: HEADER_4}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -449,10 +459,11 @@ class TrackSpec:
                 lines += lines[: 1 + variant % 4]
             elif kind == "truncate":
                 lines = lines[: variant % 25]
+        header = HEADERS[self.columns]  # a header names the columns the rows have
         if self.header == "comment":
-            lines.insert(0, "# " + HEADER_4)
+            lines.insert(0, "# " + header)
         elif self.header == "plain":
-            lines.insert(0, HEADER_4)
+            lines.insert(0, header)
         text = ("\r\n" if self.crlf else "\n").join(lines) + "\n"
         data = text.encode("utf-8").replace(b"caf\x00LATIN1", b"caf\xe9")
         return (b"\xef\xbb\xbf" if self.bom else b"") + data
@@ -551,6 +562,131 @@ def track_file_cases(draw) -> Case:
             files.append((out, b"not a figure, keep me"))
     files.append((name, spec))
     return Case(argv=tuple(argv), files=tuple(files))
+
+
+#: How a header line may spell each column (track_io.COLUMN_NAMES, in any case and with blanks).
+SPELLINGS = {
+    name: (name, *aliases, name.upper(), f" {aliases[-1].title()} ")
+    for name, aliases in track_io.COLUMN_NAMES.items()
+}
+#: Header names no column has (an empty cell, a unit other than metres, a full width).
+UNKNOWN_NAMES = ("width", "w", "x_mm", "lat", "lon", "s_m", "foo", "xm", "w_tr_m", "", "x m")
+
+
+@dataclasses.dataclass(frozen=True)
+class NamedTrackSpec:
+    """An ellipse (``n`` points, 3-7 m widths) with a header naming its columns: ``order`` (of
+    track_io.COLUMN_NAMES) spelled as ``names``; ``bad`` (column, name) puts an unknown or a
+    repeated name into the header."""
+
+    n: int
+    order: tuple[str, ...]
+    names: tuple[str, ...]
+    comment: bool
+    sep: str
+    seed: int
+    bad: tuple[int, str] | None
+
+    def table(self) -> dict[str, np.ndarray]:
+        rng = np.random.default_rng(self.seed)
+        th = np.linspace(0.0, 2.0 * np.pi, self.n, endpoint=False)
+        return {
+            "x_m": 120.0 * np.cos(th),
+            "y_m": 70.0 * np.sin(th),
+            "z_m": rng.normal(size=self.n),
+            "w_tr_right_m": rng.uniform(3.0, 7.0, self.n),
+            "w_tr_left_m": rng.uniform(3.0, 7.0, self.n),
+        }
+
+    def header(self) -> str:
+        names = list(self.names)
+        if self.bad is not None:
+            names[self.bad[0]] = self.bad[1]
+        return ("# " if self.comment else "") + self.sep.join(names)
+
+    def render(self, order=None, header=True) -> bytes:
+        """The file: columns in ``order`` (default the spec's), with the header or none."""
+        table = self.table()
+        cols = [table[name] for name in order or self.order]
+        lines = [self.header()] if header else []
+        lines += [self.sep.join(repr(float(v)) for v in row) for row in zip(*cols, strict=True)]
+        return ("\n".join(lines) + "\n").encode()
+
+    def canonical(self) -> bytes:
+        """The same track without a header, in the column order the count implies."""
+        widths = "w_tr_right_m" in self.order
+        return self.render(
+            ("x_m", "y_m", "w_tr_right_m", "w_tr_left_m") if widths else ("x_m", "y_m"), False
+        )
+
+
+@st.composite
+def named_track_specs(draw) -> NamedTrackSpec:
+    """A header of the required x and y, the widths both or neither, maybe z, in a drawn order,
+    each under a drawn spelling; one time in three with a name that is unknown or repeated."""
+    columns = ["x_m", "y_m"]
+    if draw(st.booleans()):
+        columns += ["w_tr_right_m", "w_tr_left_m"]
+    if draw(_rarely(3)):
+        columns.append("z_m")
+    order = tuple(draw(st.permutations(columns)))
+    names = tuple(draw(st.sampled_from(SPELLINGS[name])) for name in order)
+    comment = draw(st.booleans())
+    bad = None
+    if draw(_rarely(3)):
+        at = draw(st.integers(0, len(order) - 1))
+        other = [SPELLINGS[name][0] for name in order if name != order[at]]
+        # a comment names columns only if its cells are words: else it is a comment
+        unknown = [u for u in UNKNOWN_NAMES if not comment or re.fullmatch(r"\w+", u)]
+        bad = (at, draw(st.sampled_from([*unknown, *other])))
+    return NamedTrackSpec(
+        n=draw(st.sampled_from([24, 64, 150])),
+        order=order,
+        names=names,
+        comment=comment,
+        sep=draw(st.sampled_from([",", ";", ", "])),
+        seed=draw(st.integers(0, 2**16)),
+        bad=bad,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class ArcSpec:
+    """An arc of an ellipse (``fraction`` of it, ``n`` points from angle ``start``): open below
+    a fraction of 1 (its ends far apart: over 15 % of the lap missing), a closed circuit at 1."""
+
+    n: int
+    radius: float  # [m] semi-major axis
+    aspect: float
+    fraction: float
+    start: float
+    clockwise: bool
+    widths: bool
+
+    def points(self) -> np.ndarray:
+        sign = -1.0 if self.clockwise else 1.0
+        # an open arc ends at its end; a closed circuit's last point is not its first
+        steps = np.linspace(0.0, 1.0, self.n, endpoint=self.fraction < 1.0)
+        th = self.start + sign * 2.0 * np.pi * self.fraction * steps
+        return np.stack([self.radius * np.cos(th), self.aspect * self.radius * np.sin(th)], 1)
+
+    def render(self) -> bytes:
+        cells = [f"{x!r},{y!r}" for x, y in self.points().tolist()]
+        rows = [f"{c},4.0,5.0" for c in cells] if self.widths else cells
+        return ("\n".join(rows) + "\n").encode()
+
+
+@st.composite
+def arc_specs(draw) -> ArcSpec:
+    return ArcSpec(
+        n=draw(st.integers(200, 400)),
+        radius=draw(st.floats(100.0, 2000.0)),
+        aspect=draw(st.floats(0.5, 1.0)),
+        fraction=draw(weighted((3, st.floats(0.3, 0.85)), (1, st.just(1.0)))),
+        start=draw(st.floats(0.0, 2.0 * np.pi)),
+        clockwise=draw(st.booleans()),
+        widths=draw(st.booleans()),
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -1005,6 +1141,90 @@ def test_generated_vehicle_files(case: Case):
 @given(case=command_cases())
 def test_generated_command_lines(case: Case):
     case.run()
+
+
+def _raw(folder: Path, name: str, data: bytes, **kwargs) -> track_io.RawTrack:
+    path = folder / name
+    path.write_bytes(data)
+    return track_io.read_track_csv(path, **kwargs)
+
+
+def _same_track(a: track_io.RawTrack, b: track_io.RawTrack) -> None:
+    for field in ("xy", "w_right", "w_left"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
+    assert a.has_widths == b.has_widths
+
+
+@settings(PROFILE)
+@given(spec=named_track_specs())
+def test_generated_headers(spec: NamedTrackSpec):
+    """Columns in any order and spelling read as the canonical order does; an unknown or a
+    repeated name is refused in one line that names it."""
+    note(f"header: {spec.header()!r}")
+    with tempfile.TemporaryDirectory(prefix="diffveh-prop-") as tmp:
+        folder = Path(tmp)
+        if spec.bad is None:
+            named = _raw(folder, "named.csv", spec.render())
+            _same_track(named, _raw(folder, "canonical.csv", spec.canonical()))
+            return
+        (folder / "named.csv").write_bytes(spec.render())
+        rc, _, err = check_cli(["lap", "--track", f"{folder}/named.csv", "--dry-run"], folder)
+        assert rc == 2 and "line 1" in err, err
+        name = spec.bad[1]
+        if name.strip().lower() in track_io._NAME_OF:  # a column named twice
+            assert "expected each column once" in err, err
+        else:
+            assert f"unknown column name {name!r}" in err and "x_m (or x)" in err, err
+
+
+@settings(PROFILE)
+@given(spec=arc_specs())
+def test_generated_open_curves(spec: ArcSpec):
+    """An open curve is refused (saying how to close it) unless close=True, which closes it with
+    a straight and keeps every point; a closed circuit reads the same either way."""
+    note(f"{spec}")
+    with tempfile.TemporaryDirectory(prefix="diffveh-prop-") as tmp:
+        folder = Path(tmp)
+        closed = _raw(folder, "arc.csv", spec.render(), close=True)
+        np.testing.assert_array_equal(closed.xy, spec.points())
+        if spec.fraction == 1.0:
+            _same_track(_raw(folder, "arc.csv", spec.render()), closed)
+            return
+        rc, _, err = check_cli(["lap", "--track", f"{folder}/arc.csv", "--dry-run"], folder)
+        assert rc == 2 and "an open curve" in err and "--close" in err, err
+
+
+@settings(PROFILE)
+@given(
+    n=st.integers(50, 300),
+    limit=st.integers(50, 300),
+    header=st.booleans(),
+    comments=st.lists(st.integers(0, 300), max_size=3),
+)
+def test_generated_point_counts(n: int, limit: int, header: bool, comments: list[int]):
+    """Against a (small) limit: up to MAX_POINTS points (and a header line) are read; the first
+    point beyond is refused at its line. A point every 2.5 m on a circle."""
+    xy = np.stack(
+        [np.cos(np.arange(n) * 2 * np.pi / n), np.sin(np.arange(n) * 2 * np.pi / n)], axis=1
+    ) * (1.25 * n / np.pi)
+    lines = [f"{x!r},{y!r}" for x, y in xy.tolist()]
+    for at in sorted(comments, reverse=True):  # comment lines do not count
+        lines.insert(min(at, len(lines)), "# a comment")
+    if header:
+        lines.insert(0, "x_m,y_m")
+    points = [k for k, line in enumerate(lines, start=1) if not line.startswith(("#", "x"))]
+    with (
+        tempfile.TemporaryDirectory(prefix="diffveh-prop-") as tmp,
+        mock.patch.object(track_io, "MAX_POINTS", limit),
+    ):
+        path = Path(tmp) / "t.csv"
+        path.write_text("\n".join(lines) + "\n")
+        if n <= limit:
+            assert len(track_io.read_track_csv(path).xy) == n
+            return
+        with pytest.raises(track_io.TrackFileError) as err:
+            track_io.read_track_csv(path)
+        assert f"line {points[limit]}: more than {limit} points" in str(err.value)
 
 
 # --------------------------------------------------------------------------------------------
