@@ -7,7 +7,8 @@ SIGTERM ended a lap with status 143 and nothing kept; a broken pipe was reported
 ``XLA_FLAGS`` ended the process with XLA's fatal log line; ``--track A --track B`` ran B;
 two optimisations could share one folder, a dangling ``results.json`` link and a folder
 where no file can be created were accepted at the start; ``[Errno 28]`` named no file;
-optimise's progress into a log was ``\\r`` frames. None of these tests compiles a lap.
+optimise's progress into a log was ``\\r`` frames. None of these tests compiles a lap;
+the two that start Python processes of several seconds are in the ci tier.
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ def test_sigterm_and_sighup_are_handled_like_ctrl_c():
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
 
 
+@pytest.mark.slow
 def test_sigterm_while_stuck_in_a_computation_ends_with_143(tmp_path):
     """A SIGTERM the main thread cannot answer (stuck inside a computation) ends the process
     within the watchdog's grace time, with the signal's status."""
@@ -76,7 +78,7 @@ def test_sigterm_while_stuck_in_a_computation_ends_with_143(tmp_path):
         "from diffveh.cli.interrupt import watchdog\n"
         "with watchdog():\n"
         "    threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGTERM)).start()\n"
-        "    os.system('sleep 6')  # the main thread waits outside Python\n"
+        "    os.system('exec sleep 6 > /dev/null 2>&1')  # the main thread waits outside Python\n"
         "    print('finished')\n"
     )
     p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
@@ -107,6 +109,7 @@ def test_broken_pipe_is_quiet_and_not_a_bad_input_status():
 # ----------------------------------------------------------------------- XLA_FLAGS (case 12)
 
 
+@pytest.mark.slow
 def test_garbage_in_xla_flags_is_one_error_line():
     p = _cli("tracks", env={"XLA_FLAGS": "--no_such_xla_flag=1"})
     assert p.returncode == 2, p.stderr

@@ -19,6 +19,8 @@ import time
 import jax
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from diffveh.cli.app import main
 from diffveh.driving import centreline, driver
@@ -195,6 +197,36 @@ def test_lap_stopped_by_sigterm_keeps_its_partial_result_and_exits_143(
     assert rc == 143
     assert printed["status"] == "interrupted" and printed["lap_time_s"] is None
     assert _strict((out / "lap.json").read_text())["status"] == "interrupted"
+
+
+@settings(
+    max_examples=6,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    k=st.integers(min_value=1, max_value=5),
+    sig=st.sampled_from([signal.SIGINT, signal.SIGTERM, signal.SIGHUP]),
+)
+def test_a_signal_at_any_chunk_keeps_a_consistent_partial_lap(ring_csv, tmp_path, capsys, k, sig):
+    """Issue 27 (property suite: signals during runs): whichever chunk a handled signal lands
+    in, the lap stops there with the signal's status, and the printed and the saved partial
+    results agree."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals are delivered to the main thread only")
+    out = tmp_path / f"sig-{k}-{int(sig)}"
+    with pytest.MonkeyPatch.context() as mp:
+        _interrupt_after(mp, k, sig)
+        rc = main(["lap", "--track", ring_csv, "--json", "--out", str(out)])
+    printed = _strict(capsys.readouterr().out)
+    assert rc == 128 + sig
+    assert printed["status"] == "interrupted" and not printed["valid"]
+    assert 0 < printed["steps_run"] <= k * 1000
+    saved = _strict((out / "lap.json").read_text())
+    assert saved["steps_run"] == printed["steps_run"] and saved["status"] == "interrupted"
 
 
 def test_lap_json_names_the_files_that_belong_to_it(ring_csv, tmp_path, capsys):

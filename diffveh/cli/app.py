@@ -63,7 +63,7 @@ def cmd_track_plot(args) -> int:
     check_output_file(args.out, "--out", output.FIGURE_SUFFIXES)
     limits = limits_from_args(args)
     cfg = TrackConfig(ds_m=args.ds, smoothing_wavelength_m=args.smoothing_wavelength)
-    track, raw = track_io.load_track(args.track, cfg)
+    track, raw = track_io.load_track(args.track, cfg, close=args.close)
     v = sp.speed_profile(track, limits)
     fig = plot_track.track_figure(track, raw, limits, v)
     written = save_figure(fig, args.out)
@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("track-plot", help="plot a track, its curvature and reference speed")
     p.add_argument("track", help="shipped track name or CSV path")
+    p.add_argument(
+        "--close",
+        action="store_true",
+        help="close an open track file (ends far apart) with a straight instead of refusing it",
+    )
     p.add_argument("--out", required=True, help="output figure (.png/.pdf/.svg); never overwritten")
     p.add_argument("--ds", type=float, default=1.0, help="[m] resampling spacing")
     p.add_argument("--smoothing-wavelength", type=float, default=15.0, help="[m] smoothing cut-off")

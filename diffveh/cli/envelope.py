@@ -58,6 +58,11 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
+    p.add_argument(
+        "--close",
+        action="store_true",
+        help="close an open track file (ends far apart) with a straight instead of refusing it",
+    )
     _common(p)
     p.add_argument(
         "--aggression",
@@ -187,7 +192,7 @@ def run_qss(args) -> int:
     if not lo <= args.aggression <= hi:  # also refuses nan and inf
         raise ValueError(f"--aggression {args.aggression}: expected a fraction in [{lo}, {hi}]")
     _check_plot(args.plot)  # before the track is read and the envelope computed
-    track, raw = track_io.load_track(args.track)
+    track, raw = track_io.load_track(args.track, close=args.close)
     print(f"qss: {raw.name}, {args.vehicle} ...", file=sys.stderr, flush=True)
     _, env = _envelope(args)
     v = sp.envelope_profile(track, env, args.aggression)

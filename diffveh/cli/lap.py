@@ -9,6 +9,7 @@ numbers, the output paths (:func:`check_lap_outputs`) and the run's size
 from __future__ import annotations
 
 import argparse
+import sys
 
 from diffveh.cli import progress
 from diffveh.io import track_io
@@ -21,9 +22,20 @@ def register(sub) -> None:
 
     p = sub.add_parser("lap", help="simulate one lap with the driver model")
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
+    p.add_argument(
+        "--close",
+        action="store_true",
+        help="close an open track file (ends far apart) with a straight instead of refusing it",
+    )
     add_car_args(p)
     p.add_argument("--dt", type=float, default=integrate.DEFAULT_DT, help="[s] time step")
     p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
+    p.add_argument(
+        "--unstable-dt",
+        action="store_true",
+        help="run a --dt above the method's stable limit for this car anyway (for studies: "
+        "the lap is marked invalid)",
+    )
     p.add_argument(
         "--jacking-iterations",
         type=int,
@@ -141,7 +153,7 @@ def cmd_lap(args) -> int:
     from diffveh.cli.progress import Phases, check_budget, print_plan, steps_bar
     from diffveh.driving import speed_profile as sp
     from diffveh.io import output, report
-    from diffveh.sim import chunked, engine, metrics, simulate
+    from diffveh.sim import chunked, engine, metrics, simulate, time_step
 
     # everything the user gave, checked before any computation
     check_lap_outputs(args)
@@ -149,7 +161,16 @@ def cmd_lap(args) -> int:
     drv, on_envelope = load_driver(args, car)
     limits = limits_from_args(args)
     cfg = _lap_config(args)
-    track, raw = track_io.load_track(args.track)
+    dt_limit = time_step.max_stable_dt(car, args.method)
+    if args.unstable_dt and args.dt > dt_limit:
+        print(
+            f"diffveh: warning: --dt {args.dt:g} is above {args.method}'s stable limit for this "
+            f"car ({dt_limit * 1e3:.2f} ms); the lap is marked invalid",
+            file=sys.stderr,
+        )
+    elif not args.unstable_dt:
+        time_step.check_time_step(car, args.method, args.dt, "--dt")
+    track, raw = track_io.load_track(args.track, close=args.close)
     # the step budget at the fixed limits (an envelope profile is faster, hence shorter)
     n_steps = simulate.n_steps_for(track, cfg, None if on_envelope else limits)
     est = chunked.estimate(cfg, n_steps)
@@ -198,7 +219,14 @@ def cmd_lap(args) -> int:
         "compile_s": round(compile_s, 3),
         "run_s": round(run_s, 4),
     }
+    summary["dt_stable_max_s"] = round(dt_limit, 6)
     summary["verdict"] = metrics.verdict(summary)  # an interrupted lap says so
+    if args.dt > dt_limit:  # run with --unstable-dt: its numbers are the integrator's
+        summary["valid"] = False
+        summary["verdict"] = (
+            f"invalid: --dt {args.dt:g} above the stable {dt_limit * 1e3:.2f} ms "
+            f"({summary['verdict']})"
+        )
     plot = args.plot and not run.interrupted  # an interrupted lap keeps its data, not a figure
     if args.out or plot:
         phases.start("writing")

@@ -154,6 +154,9 @@ def _validate(args):
     if args.plot is not None:  # before any computation, as every other mistake
         check_output_file(args.plot, "--plot", FIGURE_SUFFIXES)
     params = get_vehicle(args.vehicle)
+    from diffveh.sim import time_step
+
+    time_step.check_time_step(params, method, dt, "--dt")
     run = {"speed": speed, "dt": dt, "method": method}
     if args.kind != "brake":
         if args.steer_deg is None:

@@ -175,6 +175,11 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
+    p.add_argument(
+        "--close",
+        action="store_true",
+        help="close an open track file (ends far apart) with a straight instead of refusing it",
+    )
     p.add_argument("--vehicle", default="default", help="preset name or vehicle .toml file")
     p.add_argument(
         "--param",
@@ -230,6 +235,11 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--track", help="shipped track name or CSV path (taken from --resume)")
+    p.add_argument(
+        "--close",
+        action="store_true",
+        help="close an open track file (ends far apart) with a straight instead of refusing it",
+    )
     p.add_argument("--vehicle", default=None, help="preset name or .toml (default: default)")
     p.add_argument(
         "--params",
@@ -310,8 +320,11 @@ def run_sweep(args) -> int:
         grid = batch.seed_grid(grid, seeds, base_driver)
     limits = limits_from_args(args)
     check_time_step(args.dt)
+    from diffveh.sim import time_step
+
+    time_step.check_time_step(car, args.method, args.dt, "--dt")  # the base car's modes
     config = SimConfig(dt=args.dt, method=args.method, record_every=50)
-    track, raw = track_io.load_track(args.track)
+    track, raw = track_io.load_track(args.track, close=args.close)
     names, values, _ = batch.grid_points(grid, skills)
     n_laps = len(values)
     # the size at the step budget of the fixed limits (upper bound: slowest grid point)
@@ -584,7 +597,7 @@ def run_optimise(args) -> int:
     from optimise.run import SetupOptimiser
 
     r = _resolve_optimise_args(args)
-    track, _ = track_io.load_track(r["track"])
+    track, _ = track_io.load_track(r["track"], close=args.close)
     _check_optimise_size(args, r, track)
     opt = SetupOptimiser.create(
         r["track"],
