@@ -203,6 +203,7 @@ def is_valid_lap(entry: dict) -> bool:
         and not entry.get("off_track", False)
         and not entry.get("spun", False)
         and not entry.get("non_finite", False)
+        and not entry.get("diverged", False)
         and math.isfinite(entry["cost"])
     )
 

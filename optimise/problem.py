@@ -50,6 +50,7 @@ SUMMARY_FIELDS = (
     "off_track",
     "spun",
     "non_finite",
+    "diverged",
     "rms_offset",
     "max_abs_offset",
     "smooth_max_offset",

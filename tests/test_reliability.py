@@ -348,11 +348,11 @@ def test_ctrl_c_while_compiling_stops_within_two_seconds():
 @pytest.fixture(scope="module")
 def hairpin_laps(tmp_path_factory):
     """Laps on a track with 3 m hairpins (the car cannot follow them): the default car, and
-    a car with its mass centre 3 m high, which spins and diverges."""
+    a car with its mass centre 2.5 m high (static stability factor 1.0), which diverges."""
     folder = tmp_path_factory.mktemp("hairpin")
     track = _write_track(folder / "hairpin3.csv", _hairpin_xy(), width=2.5)
-    tall = folder / "tall.toml"
-    tall.write_text("cg_height_m = 3.0\n")
+    tall = folder / "tall.toml"  # the highest mass centre a file may give on a 5 m track
+    tall.write_text("cg_height_m = 2.5\ntrack_front_m = 5.0\ntrack_rear_m = 5.0\n")
     return track, tall
 
 

@@ -13,7 +13,10 @@ from the base preset named by ``preset`` (default ``"default"``). Example::
     tire_a3 = 1700.0              # ... with single coefficients overridden (formula units)
 
 Unknown keys, wrong types, non-finite and out-of-range values are rejected with a
-``ValueError`` naming the file, the key and what was expected. :func:`save_vehicle_toml` writes
+``ValueError`` naming the file, the key and what was expected; so are combinations that no car
+has (:func:`_check_consistency`): engine maps that are not increasing or not of one length,
+roll centres above the mass centre, and a mass centre too high for the track width (static
+stability factor below :data:`MIN_STATIC_STABILITY_FACTOR`). :func:`save_vehicle_toml` writes
 every key (a complete, self-contained file) and never overwrites an existing file.
 
 Example:
@@ -45,10 +48,28 @@ from diffveh.model.balance import with_roll_front_share, with_weight_front_share
 from diffveh.model.vehicle import VehicleParams, field_spec, get_field, replace_fields
 from diffveh.numerics.fields import Spec
 
-__all__ = ["FIELDS", "get_vehicle", "load_vehicle_toml", "save_vehicle_toml", "vehicle_to_toml"]
+__all__ = [
+    "FIELDS",
+    "MIN_STATIC_STABILITY_FACTOR",
+    "get_vehicle",
+    "load_vehicle_toml",
+    "save_vehicle_toml",
+    "vehicle_to_toml",
+]
 
 _RPM = 2.0 * math.pi / 60.0
 _DEG_PER_KN = math.pi / 180.0 / 1000.0  # deg/kN -> rad/N
+
+#: [-] Smallest static stability factor ``SSF = t / (2 h_cg)`` a vehicle file may give (``t``
+#: the mean of the front and rear track widths, NHTSA's definition): the lateral acceleration,
+#: in g, at which a rigid car on a flat road tips onto its outer wheels. Road vehicles measure
+#: 1.0-1.5 (NHTSA's rollover ratings: passenger cars 1.2-1.5, SUVs and pickups 1.0-1.3; the
+#: lowest band of the ratings starts below 1.04); the presets 1.20. Below 1 the car would roll
+#: over before its tyres reach the 1 g of road tyres on dry asphalt, which the model (tyres on
+#: the road, linear suspension) does not describe: such a car rolls past 1 rad on the first
+#: corner and the lap diverges (docs/physics.md section 9). A mass centre 1.9 m high on the
+#: presets' 1.375 m track is SSF 0.36.
+MIN_STATIC_STABILITY_FACTOR = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -236,7 +257,9 @@ def _params_from_table(table: dict, path) -> VehicleParams:
 
 
 def _check_consistency(params: VehicleParams, path, table) -> None:
-    """Cross-field checks that single-key ranges cannot express."""
+    """Cross-field checks that single-key ranges cannot express (``ValueError`` naming the
+    file, the keys and what was expected): the engine map, the roll centres below the mass
+    centre, and the static stability factor (:data:`MIN_STATIC_STABILITY_FACTOR`)."""
     speeds = np.asarray(params.powertrain.engine_speeds)
     torques = np.asarray(params.powertrain.engine_torques)
     if speeds.size < 2 or np.any(np.diff(speeds) <= 0):
@@ -259,6 +282,20 @@ def _check_consistency(params: VehicleParams, path, table) -> None:
             raise _bad(
                 path, key, f"a height below cg_height_m = {float(params.h_cg):g} m", float(h)
             )
+    # the mass centre against the track width: the static rollover threshold
+    h = float(params.h_cg)
+    t_f, t_r = float(params.suspension.track_front), float(params.suspension.track_rear)
+    track = 0.5 * (t_f + t_r)
+    ssf = track / (2.0 * h)
+    if not ssf >= MIN_STATIC_STABILITY_FACTOR:
+        h_max = track / (2.0 * MIN_STATIC_STABILITY_FACTOR)
+        raise ValueError(
+            f"{path}: keys 'cg_height_m', 'track_front_m' and 'track_rear_m': expected a static "
+            f"stability factor (track_front_m + track_rear_m) / 2 / (2 cg_height_m) of at least "
+            f"{MIN_STATIC_STABILITY_FACTOR:g} (road cars 1.2-1.5, SUVs 1.0-1.3; below it the car "
+            f"tips over before its tyres reach 1 g), got ({t_f:.4g} + {t_r:.4g}) / 2 / "
+            f"(2 x {h:.4g}) = {ssf:.3g}: a cg_height_m of at most {h_max:.3f} m for these tracks"
+        )
 
 
 def read_toml(path: Path, what: str) -> dict:

@@ -51,7 +51,8 @@ class History:
         utilisation: (K, 4) [-] tyre utilisation.
         gear: (K,) [-] engaged gear (1-based).
         off_track: (K,) [bool] the mass centre is beyond a track edge.
-        active: (K,) [bool] the record is before the finish (and the state finite).
+        active: (K,) [bool] the record is before the finish (and the state finite and within
+            the physical bounds, :func:`diffveh.sim.metrics.bound_checks`).
     """
 
     t: jax.Array

@@ -16,11 +16,13 @@ finish (``lax.cond``), which reverse mode goes through too. The lap time is the 
 crossing interpolated within its step, which is a differentiable function of the parameters.
 
 Failures are data (docs/physics.md section 9): leaving the track (|offset| beyond the half
-width), spinning (|heading error| > 90 deg), and a non-finite state are flagged with the time
-and distance they first happened; a non-finite state freezes the run at its last finite state
-so a batch goes on, and a step that would end :data:`RETIRE_EXCESS_M` beyond a track edge
-retires the lap at that step's start (the last state near the track). What a
-lap returns is a :class:`~diffveh.sim.lap_result.LapResult`.
+width), spinning (|heading error| > 90 deg), a non-finite state and a diverged one (finite,
+but beyond the physical bounds of :func:`diffveh.sim.metrics.bound_checks`) are flagged
+with the distance they first happened; a non-finite or diverged step freezes the run at its
+start (the last state finite and within the bounds) so a batch goes on, and a step that
+would end :data:`RETIRE_EXCESS_M` beyond a track edge retires the lap at that step's start
+(the last state near the track). What a lap returns is a
+:class:`~diffveh.sim.lap_result.LapResult`.
 
 Why this module is longer than 400 lines: the lap's static settings (:class:`SimConfig`), its
 step budget and the time loop that uses them are one unit; the pose, the driver's commands
@@ -147,7 +149,7 @@ class LapCarry:
         guess: the normal-load fixed point's warm start (:class:`~diffveh.model.vehicle.LoadGuess`).
         i: () [-] int32 step index; the time is ``i dt`` (not a running sum, which drifts
             by tens of ms over a lap in float32).
-        done: () [bool] finished (or frozen at a non-finite state).
+        done: () [bool] finished (or frozen: a non-finite or diverged step, a retired lap).
         metrics: the running :class:`~diffveh.sim.metrics.LapMetrics`.
         last: the last live record (one :class:`History` entry), repeated after the finish.
     """
@@ -347,13 +349,25 @@ def _live_step(vehicle_params, driver, ctx, track, config: SimConfig, c: LapCarr
         vehicle_params, driver, ctx.model, track, ctx.v_ref, st, c.memory, c.guess, config, noise
     )
     finite = _all_finite(nxt)
+    # a finite step beyond the physical bounds (speed, acceleration, yaw rate, body angles,
+    # step length: metrics.bound_checks) has diverged; a flag, so no gradient flows
+    # through it, and the lap freezes at the step's start, the last state within them
+    bounded = metrics.bound_checks(
+        st, nxt, out.ax, out.ay, vehicle_params.wheels.wheel_radius, config.dt
+    )
+    diverged = finite & ~jnp.all(bounded)
     excess = _edge_excess(track, st.s, st.n)
     # a step that ends RETIRE_EXCESS_M beyond an edge retires the lap at its start state,
     # the last one near the track (a car that diverges can land kilometres away in a step)
-    retire = finite & (_edge_excess(track, jnp.where(finite, nxt.s, st.s), nxt.n) > RETIRE_EXCESS_M)
+    retire = (
+        finite
+        & ~diverged
+        & (_edge_excess(track, jnp.where(finite, nxt.s, st.s), nxt.n) > RETIRE_EXCESS_M)
+    )
     excess = jnp.where(retire, jnp.maximum(excess, RETIRE_EXCESS_M), excess)
-    # a non-finite or retiring step freezes the lap at its start state (so a batch goes on)
-    keep = finite & ~retire
+    # a non-finite, diverged or retiring step freezes the lap at its start state (so a batch
+    # goes on; the step's result, selected away by the where, gets a zero cotangent)
+    keep = finite & ~diverged & ~retire
     nxt, memory = jax.tree_util.tree_map(
         lambda a, b: jnp.where(keep, a, b), (nxt, memory), (st, c.memory)
     )
@@ -378,13 +392,15 @@ def _live_step(vehicle_params, driver, ctx, track, config: SimConfig, c: LapCarr
         frac=frac,
         finite=finite,
         u=st.car.u,
+        diverged=diverged,
+        bound=jnp.argmin(bounded),
     )
     c2 = LapCarry(
         state=nxt,
         memory=memory,
         guess=guess,
         i=c.i + 1,
-        done=c.done | crossed | ~finite | retire | (excess > RETIRE_EXCESS_M),
+        done=c.done | crossed | ~finite | diverged | retire | (excess > RETIRE_EXCESS_M),
         metrics=m,
         last=rec,
     )
