@@ -408,7 +408,7 @@ class Adam:
         """
         if steps < 0:
             raise ValueError(f"steps: expected a non-negative integer, got {steps}")
-        from diffveh.cli.progress import redraws
+        from diffveh.io.output import redraws
 
         history = list(history or [])
         # a bar on a terminal; one plain line per step in a log file (no \r frames)

@@ -411,6 +411,27 @@ def test_a_failed_final_write_keeps_the_checkpoint_and_saves_elsewhere(
     assert not (out / rio.LOCK).exists()  # the claim is released
 
 
+def test_a_figure_that_fails_leaves_the_ones_written_listed(opt, tmp_path, monkeypatch):
+    """Issue 27, case 10: a full disk while the figures are written: the results still list
+    the figures that were written before it (before: none were listed)."""
+    from diffveh.io import output
+
+    real = output.save_figure
+
+    def fail_after_the_first(fig, path, **kw):
+        if not path.name.startswith("convergence"):
+            raise OSError(f"{path}: cannot write it (No space left on device)")
+        return real(fig, path, **kw)
+
+    monkeypatch.setattr(output, "save_figure", fail_after_the_first)
+    out = tmp_path / "figs"
+    with pytest.raises(OSError, match="No space left"):
+        opt.run(skill=1.0, steps=1, out_dir=out, tol=0.0, progress=False)
+    data = json.loads((out / "results.json").read_text())
+    assert data["files"]["convergence_plot"] == str(out / "convergence.png")
+    assert "before_plot" not in data["files"] and "No space left" in data["plot_error"]
+
+
 def test_resume_continues_exactly(opt, straight_run, tmp_path):
     res4, _ = straight_run
     first = opt.run(

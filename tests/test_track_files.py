@@ -212,6 +212,16 @@ def test_open_curve_is_refused_unless_closed(tmp_path, monkeypatch):
         track_io.load_track(str(path))
 
 
+def test_the_command_line_closes_an_open_curve_only_with_close(tmp_path, capsys):
+    from diffveh.cli.app import main
+
+    path = _write(tmp_path / "arc.csv", _arc(), header="x_m,y_m")
+    assert main(["lap", "--track", str(path), "--dry-run"]) == 2
+    assert "an open curve" in capsys.readouterr().err
+    assert main(["lap", "--track", str(path), "--dry-run", "--close"]) == 0
+    assert "inputs are valid" in capsys.readouterr().out
+
+
 def test_closed_circuits_are_not_open(tmp_path):
     """The shipped circuits (the Windsor course, whose end runs past its start, too), the test
     tracks, a file sampled coarsely on its straights whose start is on one, and a finely

@@ -24,30 +24,7 @@ import sys
 
 from tqdm.auto import tqdm
 
-#: Fewest terminal columns a redrawn bar needs; a narrower (or 0-column) terminal gets the
-#: plain lines a log gets.
-MIN_BAR_COLUMNS = 40
-
-
-def redraws(stream) -> bool:
-    """Whether progress on ``stream`` can redraw in place: a terminal at least
-    :data:`MIN_BAR_COLUMNS` wide. Elsewhere (a log file, a pipe, CI, a 0-column terminal)
-    progress is written as plain lines.
-
-    Example:
-        >>> import io
-        >>> redraws(io.StringIO())
-        False
-    """
-    if not bool(getattr(stream, "isatty", lambda: False)()):
-        return False
-    import os
-
-    try:
-        columns = os.get_terminal_size(stream.fileno()).columns
-    except (OSError, ValueError, AttributeError):
-        return False
-    return columns >= MIN_BAR_COLUMNS
+from diffveh.io.output import redraws
 
 
 class Phases:

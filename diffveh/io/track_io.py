@@ -29,6 +29,11 @@ curve, whose last point is far from its first (:data:`OPEN_GAP_FACTOR`), is refu
 
 Every malformed file is rejected with one :class:`TrackFileError` naming the file, the row or
 field, and what was expected.
+
+Why this module is longer than 400 lines: a track file is read in one pass whose every error
+names its line (the scan, the header, the parsing, the point limit, the open-curve and
+self-intersection checks all report line numbers of the file); the line bookkeeping would have
+to cross module boundaries if the checks were split off.
 """
 
 from __future__ import annotations

@@ -11,6 +11,11 @@ acceleration, a yaw rate, a body angle or a step length that no road car reaches
 *diverged*: the model's numbers no longer describe a car, and the lap is frozen there, not
 completed and not valid (docs/physics.md section 9).
 
+Why this module is longer than 400 lines: the flags, the bounds that set them and the verdict
+that names them are one definition (the summary stores which bound was left by its index into
+:data:`DIVERGED_BOUNDS`, and the verdict reads it back); split, the order would have to be kept
+in step across modules.
+
 Example:
     >>> import jax.numpy as jnp
     >>> m = init(jnp.asarray(100.0))
