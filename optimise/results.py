@@ -32,6 +32,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from diffveh.io import output
 from diffveh.io.output import dumps, named_os_error, write_new_json
 
 FORMAT = "diffveh-optimise/1"
@@ -40,7 +41,7 @@ CHECKPOINT = "checkpoint.json"
 
 
 #: The lock file a run holds in its folder while it writes there (:func:`claim_out`).
-LOCK = ".diffveh-optimise.lock"
+LOCK = output.LOCK_NAME
 
 
 def check_new_out(out_dir: str | os.PathLike, flag: str = "--out") -> Path:
@@ -49,8 +50,6 @@ def check_new_out(out_dir: str | os.PathLike, flag: str = "--out") -> Path:
     dangling one: the final write would refuse it), that another run is writing into, that is
     a file, or where files cannot be created (a read-only file system). ``FileExistsError``
     or ``ValueError``, naming ``flag`` and the folder."""
-    from diffveh.io.output import check_output_folder
-
     out = Path(out_dir)
     if os.path.lexists(out) and not out.is_dir():
         raise FileExistsError(f"{flag} {out}: exists and is not a folder")
@@ -61,93 +60,24 @@ def check_new_out(out_dir: str | os.PathLike, flag: str = "--out") -> Path:
                 f"{flag} {out}: {out / name}{link} already exists; results are never "
                 "overwritten, choose a new folder (or continue it with --resume)"
             )
-    _check_unlocked(out, flag)
-    check_output_folder(out, flag)  # writable: probed by creating a file
+    output.check_unclaimed(out, flag)
+    output.check_output_folder(out, flag)  # writable: probed by creating a file
     return out
 
 
-def _holder(lock: Path) -> str:
-    try:
-        text = lock.read_text(encoding="utf-8").strip()
-    except OSError:
-        return ""
-    return f" (pid {text})" if text.isdigit() else ""
-
-
-def _check_unlocked(out: Path, flag: str) -> None:
-    lock = out / LOCK
-    if not lock.exists():
-        return
-    import fcntl
-
-    try:
-        fd = os.open(lock, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        raise FileExistsError(
-            f"{flag} {out}: another diffveh optimise{_holder(lock)} is writing into this folder; "
-            "choose a new folder"
-        ) from None
-    finally:
-        os.close(fd)
-
-
-class OutClaim:
-    """An output folder held by this run (:func:`claim_out`); :meth:`release` lets it go."""
-
-    def __init__(self, out: Path, fd: int, created: bool):
-        self.out, self._fd, self._created = out, fd, created
-
-    def release(self) -> None:
-        """Unlock and remove the lock file (and the folder, if this run created it and left
-        nothing in it)."""
-        if self._fd is None:
-            return
-        (self.out / LOCK).unlink(missing_ok=True)
-        os.close(self._fd)  # closing releases the lock
-        self._fd = None
-        if self._created:
-            try:
-                self.out.rmdir()  # only if empty
-            except OSError:
-                pass
-
-
-def claim_out(out_dir: str | os.PathLike, flag: str = "--out") -> OutClaim:
+def claim_out(out_dir: str | os.PathLike, flag: str = "--out") -> output.FolderClaim:
     """Claim ``out_dir`` for this run before it computes: the checks of
-    :func:`check_new_out`, then an exclusive lock (``flock`` on :data:`LOCK` in the folder,
-    created if missing), so that a second run given the same folder is refused at its start
-    instead of finding out when it writes. The operating system drops the lock when the
-    process ends, however it ends (a killed run does not leave the folder locked).
+    :func:`check_new_out`, then the folder's lock (:func:`diffveh.io.output.claim_folder`),
+    so that a second run given the same folder is refused at its start instead of finding
+    out when it writes (the system drops the lock when the process ends, however it ends).
 
     Raises:
         FileExistsError: another run holds the folder, or it has results already.
         ValueError: the folder cannot be written.
     """
-    import fcntl
-
     out = check_new_out(out_dir, flag)
-    created = not out.exists()
+    claim = output.claim_folder(out, flag)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
-    except OSError as err:
-        raise ValueError(f"{flag} {out}: cannot create files in it ({err.strerror})") from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        os.close(fd)
-        raise FileExistsError(
-            f"{flag} {out}: another diffveh optimise{_holder(out / LOCK)} is writing into this "
-            "folder; choose a new folder"
-        ) from None
-    claim = OutClaim(out, fd, created)
-    try:
-        os.ftruncate(fd, 0)
-        os.write(fd, str(os.getpid()).encode())
         for name in (RESULTS, CHECKPOINT):  # written by a run that finished meanwhile
             if os.path.lexists(out / name):
                 raise FileExistsError(

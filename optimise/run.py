@@ -298,7 +298,7 @@ class SetupOptimiser:
         claim = None
         if out_dir is not None:  # held from here to the end: a second run is refused
             claim = rio.claim_out(out_dir)
-            out_dir = claim.out
+            out_dir = claim.folder
         try:
             return self._run(
                 skill,

@@ -152,14 +152,28 @@ def test_a_second_run_into_a_claimed_folder_is_refused_at_its_start(tmp_path):
     out = tmp_path / "run"
     claim = rio.claim_out(out)
     try:
-        with pytest.raises(FileExistsError, match="another diffveh optimise"):
+        with pytest.raises(FileExistsError, match="another diffveh command"):
             rio.claim_out(out)
-        with pytest.raises(FileExistsError, match="another diffveh optimise"):
+        with pytest.raises(FileExistsError, match="another diffveh command"):
             rio.check_new_out(out)  # the command line's check before it compiles
     finally:
         claim.release()
     assert not out.exists()  # created by the claim, left empty: removed
     rio.claim_out(out).release()  # free again
+
+
+def test_a_lap_into_a_folder_another_command_writes_is_refused_before_it_computes(
+    tmp_path, capsys
+):
+    out = tmp_path / "laps"
+    claim = output.claim_folder(out, "--out")
+    try:
+        rc = main(["lap", "--track", "windsor_f463", "--out", str(out), "--json"])
+        assert rc == 2
+        assert "another diffveh command" in _error_line(capsys.readouterr().err)
+    finally:
+        claim.release()
+    assert not out.exists()
 
 
 def test_a_claim_dies_with_its_process(tmp_path):

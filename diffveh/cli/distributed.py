@@ -292,12 +292,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     if info.process_id != 0:
         plot = getattr(cli.build_parser().parse_known_args(sweep_argv)[0], "plot", None)
         if plot and plot.lower().endswith((".png", ".pdf", ".svg")):
-            # the last --plot wins: only process 0 writes the figure (a bad name still fails
-            # in every process, as in process 0, instead of leaving process 0 waiting)
-            sweep_argv += ["--plot", ""]
+            # only process 0 writes the figure: the others' --plot is emptied (a flag may be
+            # given once; a bad name still fails in every process, as in process 0, instead
+            # of leaving process 0 waiting)
+            sweep_argv = _without_plot(sweep_argv)
     quiet = info.process_id != 0 and args.print_from == "main"
     with _stdout_for_rows_only(quiet):
         return cli.main(sweep_argv)
+
+
+def _without_plot(argv: list[str]) -> list[str]:
+    """``argv`` with the value of its ``--plot`` emptied (``--plot X`` or ``--plot=X``).
+
+    Example:
+        >>> _without_plot(["sweep", "--plot", "a.png", "--json"])
+        ['sweep', '--plot', '', '--json']
+    """
+    out, skip = [], False
+    for i, word in enumerate(argv):
+        if skip:
+            skip = False
+            continue
+        if word == "--plot" and i + 1 < len(argv):
+            out += ["--plot", ""]
+            skip = True
+        elif word.startswith("--plot="):
+            out.append("--plot=")
+        else:
+            out.append(word)
+    return out
 
 
 @contextlib.contextmanager

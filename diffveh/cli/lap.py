@@ -177,77 +177,86 @@ def cmd_lap(args) -> int:
     check_budget("lap", est, args.force, "use a larger --dt (default 0.002 s) or a shorter track")
     if args.dry_run:
         return print_plan(args, raw, track, est)
-    phases = Phases("lap", 3 + bool(on_envelope) + bool(args.out or args.plot))
-    if on_envelope:
-        from diffveh.model import envelope
-
-        phases.start(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)")
-        limits = envelope.cached_envelope(car)
-    n_steps = simulate.n_steps_for(track, cfg, limits, drv.aggression)
-    phases.start(
-        f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of {args.dt * 1e3:g} ms "
-        f"({args.method}, about {est['seconds']:.0f} s at most); compiling"
-    )
-    t0 = time.perf_counter()
-    lap = engine.ChunkedLap(car, drv, track, limits, cfg, n_steps)
-    compile_s = time.perf_counter() - t0
-    phases.start(f"compiled in {compile_s:.1f} s; simulating")
-    t0 = time.perf_counter()
-    step = lap.records_per_chunk * cfg.record_every
-    with steps_bar("lap", n_steps) as bar:
-        run = lap.run(car, drv, track, limits, on_chunk=lambda k, c: bar.update(step))
-    run_s = time.perf_counter() - t0
-    res = run.result
-    phases.start(
-        f"interrupted after {run_s:.2f} s" if run.interrupted else f"simulated in {run_s:.2f} s"
-    )
-    summary = {
-        "status": "interrupted" if run.interrupted else "finished",
-        "track": raw.name,
-        "length_m": round(float(track.length), 2),
-        "vehicle": str(args.vehicle),
-        **driver_summary(args, drv),
-        "roll_front_share": round(float(vehicle_share(car)), 4),
-        "speed_profile": "envelope" if on_envelope else "fixed limits",
-        **({"aggression": float(drv.aggression)} if on_envelope else {}),
-        **report.lap_summary(res),
-        # the reference profile the lap drove (computed by the lap's start)
-        "profile_lap_time_s": round(float(sp.profile_lap_time(track, run.context.v_ref)), 4),
-        "dt_s": args.dt,
-        "method": args.method,
-        "steps_run": run.steps_run,
-        "compile_s": round(compile_s, 3),
-        "run_s": round(run_s, 4),
-    }
-    summary["dt_stable_max_s"] = round(dt_limit, 6)
-    summary["verdict"] = metrics.verdict(summary)  # an interrupted lap says so
-    if args.dt > dt_limit:  # run with --unstable-dt: its numbers are the integrator's
-        summary["valid"] = False
-        summary["verdict"] = (
-            f"invalid: --dt {args.dt:g} above the stable {dt_limit * 1e3:.2f} ms "
-            f"({summary['verdict']})"
-        )
-    plot = args.plot and not run.interrupted  # an interrupted lap keeps its data, not a figure
-    if args.out or plot:
-        phases.start("writing")
-    phases.close()
+    # the --out folder is held from here to the end: a second lap into it is refused now
+    claim = output.claim_folder(args.out, "--out") if args.out else None
     try:
-        if args.out:
-            csv = report.histories_csv(res)
-            summary["csv_file"] = str(output.write_new_text(Path(args.out) / "lap.csv", csv))
-        if plot:
-            from diffveh.plot import lap as plot_lap
+        phases = Phases("lap", 3 + bool(on_envelope) + bool(args.out or args.plot))
+        if on_envelope:
+            from diffveh.model import envelope
 
-            title = f"{raw.name}, {args.vehicle}, driver {args.driver} ({drv.law} law)"
-            fig = plot_lap.lap_figure(res, track, title)
-            summary["plot_file"] = str(output.save_figure(fig, args.plot))
-        if args.out:  # last, so that it names the CSV and figure that belong to it
-            summary["json_file"] = str(output.write_new_json(Path(args.out) / "lap.json", summary))
-    except OSError as err:  # the result is printed before the error: nothing computed is lost
+            phases.start(f"{args.vehicle}: g-g-v envelope (compiling, ~15 s)")
+            limits = envelope.cached_envelope(car)
+        n_steps = simulate.n_steps_for(track, cfg, limits, drv.aggression)
+        phases.start(
+            f"{raw.name}: {float(track.length):.0f} m, up to {n_steps} steps of "
+            f"{args.dt * 1e3:g} ms ({args.method}, about {est['seconds']:.0f} s at most); "
+            "compiling"
+        )
+        t0 = time.perf_counter()
+        lap = engine.ChunkedLap(car, drv, track, limits, cfg, n_steps)
+        compile_s = time.perf_counter() - t0
+        phases.start(f"compiled in {compile_s:.1f} s; simulating")
+        t0 = time.perf_counter()
+        step = lap.records_per_chunk * cfg.record_every
+        with steps_bar("lap", n_steps) as bar:
+            run = lap.run(car, drv, track, limits, on_chunk=lambda k, c: bar.update(step))
+        run_s = time.perf_counter() - t0
+        res = run.result
+        phases.start(
+            f"interrupted after {run_s:.2f} s" if run.interrupted else f"simulated in {run_s:.2f} s"
+        )
+        summary = {
+            "status": "interrupted" if run.interrupted else "finished",
+            "track": raw.name,
+            "length_m": round(float(track.length), 2),
+            "vehicle": str(args.vehicle),
+            **driver_summary(args, drv),
+            "roll_front_share": round(float(vehicle_share(car)), 4),
+            "speed_profile": "envelope" if on_envelope else "fixed limits",
+            **({"aggression": float(drv.aggression)} if on_envelope else {}),
+            **report.lap_summary(res),
+            # the reference profile the lap drove (computed by the lap's start)
+            "profile_lap_time_s": round(float(sp.profile_lap_time(track, run.context.v_ref)), 4),
+            "dt_s": args.dt,
+            "method": args.method,
+            "steps_run": run.steps_run,
+            "compile_s": round(compile_s, 3),
+            "run_s": round(run_s, 4),
+        }
+        summary["dt_stable_max_s"] = round(dt_limit, 6)
+        summary["verdict"] = metrics.verdict(summary)  # an interrupted lap says so
+        if args.dt > dt_limit:  # run with --unstable-dt: its numbers are the integrator's
+            summary["valid"] = False
+            summary["verdict"] = (
+                f"invalid: --dt {args.dt:g} above the stable {dt_limit * 1e3:.2f} ms "
+                f"({summary['verdict']})"
+            )
+        plot = args.plot and not run.interrupted  # an interrupted lap keeps its data, not a figure
+        if args.out or plot:
+            phases.start("writing")
+        phases.close()
+        try:
+            if args.out:
+                csv = report.histories_csv(res)
+                summary["csv_file"] = str(output.write_new_text(Path(args.out) / "lap.csv", csv))
+            if plot:
+                from diffveh.plot import lap as plot_lap
+
+                title = f"{raw.name}, {args.vehicle}, driver {args.driver} ({drv.law} law)"
+                fig = plot_lap.lap_figure(res, track, title)
+                summary["plot_file"] = str(output.save_figure(fig, args.plot))
+            if args.out:  # last, so that it names the CSV and figure that belong to it
+                summary["json_file"] = str(
+                    output.write_new_json(Path(args.out) / "lap.json", summary)
+                )
+        except OSError as err:  # the result is printed before the error: nothing computed is lost
+            _print_lap(args, summary)
+            raise ValueError(f"{err}; the lap's summary is printed above") from None
         _print_lap(args, summary)
-        raise ValueError(f"{err}; the lap's summary is printed above") from None
-    _print_lap(args, summary)
-    return 130 if run.interrupted else 0
+        return 130 if run.interrupted else 0
+    finally:
+        if claim is not None:
+            claim.release()
 
 
 def _print_lap(args, summary: dict) -> None:

@@ -251,3 +251,92 @@ def redraws(stream) -> bool:
     except (OSError, ValueError, AttributeError):
         return False
     return columns >= MIN_BAR_COLUMNS
+
+
+#: The lock file a command holds in its output folder while it writes there.
+LOCK_NAME = ".diffveh.lock"
+
+
+def _lock_holder(lock: Path) -> str:
+    try:
+        text = lock.read_text(encoding="utf-8").strip()
+    except OSError:
+        return ""
+    return f" (pid {text})" if text.isdigit() else ""
+
+
+def check_unclaimed(path: str | os.PathLike, flag: str) -> None:
+    """Refuse (``FileExistsError``) a folder another running command has claimed
+    (:func:`claim_folder`)."""
+    import fcntl
+
+    lock = Path(path) / LOCK_NAME
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return  # no lock file: nobody holds it
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise FileExistsError(
+            f"{flag} {path}: another diffveh command{_lock_holder(lock)} is writing into this "
+            "folder; choose another folder or wait until it ends"
+        ) from None
+    finally:
+        os.close(fd)
+
+
+class FolderClaim:
+    """An output folder held by this process (:func:`claim_folder`); :meth:`release` lets it
+    go."""
+
+    def __init__(self, folder: Path, fd: int, created: bool):
+        self.folder, self._fd, self._created = folder, fd, created
+
+    def release(self) -> None:
+        """Unlock and remove the lock file (and the folder, if this claim created it and
+        nothing was written into it)."""
+        if self._fd is None:
+            return
+        (self.folder / LOCK_NAME).unlink(missing_ok=True)
+        os.close(self._fd)  # closing releases the lock
+        self._fd = None
+        if self._created:
+            try:
+                self.folder.rmdir()  # only if empty
+            except OSError:
+                pass
+
+
+def claim_folder(path: str | os.PathLike, flag: str) -> FolderClaim:
+    """Claim the output folder ``path`` before a command computes: the checks of
+    :func:`check_output_folder`, then an exclusive lock (``flock`` on :data:`LOCK_NAME` in it,
+    created with the folder if missing), so that a second command given the same folder while
+    the first runs is refused at its start instead of finding out when it writes. The system
+    drops the lock when the process ends, however it ends (a killed run leaves nothing
+    locked).
+
+    Raises:
+        FileExistsError: another command holds the folder.
+        ValueError: the folder cannot be written.
+    """
+    import fcntl
+
+    folder = check_output_folder(path, flag)
+    created = not folder.exists()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(folder / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise ValueError(f"{flag} {folder}: cannot create files in it ({err.strerror})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise FileExistsError(
+            f"{flag} {folder}: another diffveh command{_lock_holder(folder / LOCK_NAME)} is "
+            "writing into this folder; choose another folder or wait until it ends"
+        ) from None
+    os.ftruncate(fd, 0)
+    os.write(fd, str(os.getpid()).encode())
+    return FolderClaim(folder, fd, created)
