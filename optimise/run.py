@@ -24,6 +24,7 @@ Creating the optimiser loads the track and car and builds the problem, nothing i
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import sys
 import time
@@ -295,169 +296,133 @@ class SetupOptimiser:
         skill = float(self.driver(skill).multipliers.mass)
         if steps < 0:
             raise ValueError(f"--steps {steps}: expected a non-negative number of steps")
-        claim = None
-        if out_dir is not None:  # held from here to the end: a second run is refused
-            claim = rio.claim_out(out_dir)
-            out_dir = claim.folder
-        try:
-            return self._run(
-                skill,
-                steps,
-                out_dir,
-                resume,
-                resumed_from,
-                x0,
-                lr,
-                lr_final,
-                tol,
-                patience,
-                checkpoint_every,
-                plots,
+        # the folder is held from here to the end: a second run into it is refused
+        claimed = rio.claim_out(out_dir) if out_dir is not None else contextlib.nullcontext()
+        with claimed as claim:
+            if claim is not None:
+                out_dir = claim.folder
+            args = self.args(skill)
+            history: list = []
+            initial = None
+            if resume is not None:
+                state = self.adam.state_from_json(resume["state"])
+                history = list(resume.get("history", []))
+                initial = resume.get("initial")
+                if lr is None:
+                    lr = float(resume.get("settings", {}).get("lr", self.adam.lr))
+            else:
+                x_start = self.base_values(skill) if x0 is None else self.space.check(x0)
+                state = self.adam.init(x_start)
+            lr0 = float(self.adam.lr if lr is None else lr)
+            state = self.adam.set_lr(state, lr0)
+            schedule = None
+            if lr_final is not None:
+                if not (lr_final > 0 and np.isfinite(lr_final)):
+                    raise ValueError(f"--lr-final {lr_final}: expected a positive learning rate")
+                schedule = lr_schedule(lr0, lr_final, steps)  # optax.cosine_decay_schedule
+
+            settings = {
+                "lr": lr0,
+                "lr_final": lr_final,
+                "tol": tol,
+                "patience": patience,
+                "grad_mode": self.grad_mode,
+                "steps_requested": steps,
+                "start_step": state.step,
+                "n_steps": self.problem.n_steps,
+                "config": config_dict(self.problem.config),
+                "weights": dataclasses.asdict(self.problem.weights),
+            }
+
+            def write_ckpt(run_so_far: OptRun):
+                done = len(run_so_far.history) - len(history)
+                if out_dir is not None and checkpoint_every and done % checkpoint_every == 0:
+                    res = self.results_dict(
+                        skill,
+                        run_so_far,
+                        settings=settings,
+                        initial=initial or _first(run_so_far),
+                        resumed_from=resumed_from,
+                    )
+                    rio.write_checkpoint(out_dir, res)
+
+            def _first(r: OptRun):
+                return self._point(r.history[0], None) if r.history else None
+
+            what = "continuing" if resume is not None else "starting"
+            _say(
+                f"{self.track_name}, skill {skill:g}: {what} at step {state.step}, up to {steps} "
+                f"Adam steps on {', '.join(self.space.names)} ({self.grad_mode} mode, "
+                f"{self.problem.n_steps} lap steps); the first step compiles...",
                 progress,
             )
-        finally:
-            if claim is not None:
-                claim.release()
-
-    def _run(
-        self,
-        skill,
-        steps,
-        out_dir,
-        resume,
-        resumed_from,
-        x0,
-        lr,
-        lr_final,
-        tol,
-        patience,
-        checkpoint_every,
-        plots,
-        progress,
-    ) -> dict:
-        """:meth:`run` in a claimed folder."""
-        args = self.args(skill)
-        history: list = []
-        initial = None
-        if resume is not None:
-            state = self.adam.state_from_json(resume["state"])
-            history = list(resume.get("history", []))
-            initial = resume.get("initial")
-            if lr is None:
-                lr = float(resume.get("settings", {}).get("lr", self.adam.lr))
-        else:
-            x_start = self.base_values(skill) if x0 is None else self.space.check(x0)
-            state = self.adam.init(x_start)
-        lr0 = float(self.adam.lr if lr is None else lr)
-        state = self.adam.set_lr(state, lr0)
-        schedule = None
-        if lr_final is not None:
-            if not (lr_final > 0 and np.isfinite(lr_final)):
-                raise ValueError(f"--lr-final {lr_final}: expected a positive learning rate")
-            schedule = lr_schedule(lr0, lr_final, steps)  # optax.cosine_decay_schedule
-
-        settings = {
-            "lr": lr0,
-            "lr_final": lr_final,
-            "tol": tol,
-            "patience": patience,
-            "grad_mode": self.grad_mode,
-            "steps_requested": steps,
-            "start_step": state.step,
-            "n_steps": self.problem.n_steps,
-            "config": config_dict(self.problem.config),
-            "weights": dataclasses.asdict(self.problem.weights),
-        }
-
-        def write_ckpt(run_so_far: OptRun):
-            done = len(run_so_far.history) - len(history)
-            if out_dir is not None and checkpoint_every and done % checkpoint_every == 0:
-                res = self.results_dict(
-                    skill,
-                    run_so_far,
-                    settings=settings,
-                    initial=initial or _first(run_so_far),
-                    resumed_from=resumed_from,
-                )
-                rio.write_checkpoint(out_dir, res)
-
-        def _first(r: OptRun):
-            return self._point(r.history[0], None) if r.history else None
-
-        what = "continuing" if resume is not None else "starting"
-        _say(
-            f"{self.track_name}, skill {skill:g}: {what} at step {state.step}, up to {steps} "
-            f"Adam steps on {', '.join(self.space.names)} ({self.grad_mode} mode, "
-            f"{self.problem.n_steps} lap steps); the first step compiles...",
-            progress,
-        )
-        t0 = time.perf_counter()
-        run = self.adam.run(
-            args,
-            steps,
-            state,
-            tol=tol,
-            patience=patience,
-            history=history,
-            on_step=write_ckpt,
-            progress=progress,
-            label=f"skill {skill:g} ",
-            lr_schedule=schedule,
-        )
-        if schedule is not None:  # a resumed run starts again from the initial rate
-            run.state = self.adam.set_lr(run.state, lr0)
-        wall = time.perf_counter() - t0
-        settings["wall_s"] = round(wall, 2)
-        if initial is None:
-            initial = _first(run)
-        interrupted = run.status == "interrupted"
-        files: dict = {}
-        best_lap = lap0 = None
-        if not interrupted:
-            # before/after laps (forward, full summaries), evaluated once each
-            if initial is not None:
-                x_init = self.space.vector(initial["params"])
-                lap0 = self.lap(x_init, skill)
-                initial = {**initial, "lap": report.lap_summary(lap0)}
-            target = run.best or (run.history[-1] if run.history else None)
-            if target is not None:
-                best_lap = self.lap(self.space.vector(target["params"]), skill)
-        results = self.results_dict(
-            skill,
-            run,
-            settings=settings,
-            initial=initial,
-            best_lap=best_lap,
-            resumed_from=resumed_from,
-            files=files,
-        )
-        if out_dir is not None:
-            plot_error = None
-            if plots and not interrupted:
-                try:  # figures first, so that results.json lists them ...
-                    self._plots(out_dir, results, lap0, best_lap, files)
-                except Exception as err:  # ... but never lose the results to a plotting error
-                    plot_error = err
-                    results["plot_error"] = str(err)
-            results["files"] = dict(files)  # every figure written, even before a failure
-            try:
-                written = rio.write_results(out_dir, results)
-            except OSError as err:  # a full disk, a name taken meanwhile: keep the checkpoint
-                results["write_error"] = str(err)
-                written = rio.write_results_elsewhere(out_dir, results)
-                results["files"]["results"] = None if written is None else str(written)
-                where = "nowhere" if written is None else str(written)
-                _say(f"could not write the results ({err}); saved them to {where}", True)
-            else:
-                results["files"]["results"] = str(written)
-                (Path(out_dir) / rio.CHECKPOINT).unlink(missing_ok=True)
-            for f in [*files.values(), *([str(written)] if written else [])]:
-                _say(f"wrote {f}", progress)
-            if plot_error is not None and "write_error" not in results:
-                raise plot_error
-        if interrupted:
-            raise KeyboardInterrupt
-        return results
+            t0 = time.perf_counter()
+            run = self.adam.run(
+                args,
+                steps,
+                state,
+                tol=tol,
+                patience=patience,
+                history=history,
+                on_step=write_ckpt,
+                progress=progress,
+                label=f"skill {skill:g} ",
+                lr_schedule=schedule,
+            )
+            if schedule is not None:  # a resumed run starts again from the initial rate
+                run.state = self.adam.set_lr(run.state, lr0)
+            wall = time.perf_counter() - t0
+            settings["wall_s"] = round(wall, 2)
+            if initial is None:
+                initial = _first(run)
+            interrupted = run.status == "interrupted"
+            files: dict = {}
+            best_lap = lap0 = None
+            if not interrupted:
+                # before/after laps (forward, full summaries), evaluated once each
+                if initial is not None:
+                    x_init = self.space.vector(initial["params"])
+                    lap0 = self.lap(x_init, skill)
+                    initial = {**initial, "lap": report.lap_summary(lap0)}
+                target = run.best or (run.history[-1] if run.history else None)
+                if target is not None:
+                    best_lap = self.lap(self.space.vector(target["params"]), skill)
+            results = self.results_dict(
+                skill,
+                run,
+                settings=settings,
+                initial=initial,
+                best_lap=best_lap,
+                resumed_from=resumed_from,
+                files=files,
+            )
+            if out_dir is not None:
+                plot_error = None
+                if plots and not interrupted:
+                    try:  # figures first, so that results.json lists them ...
+                        self._plots(out_dir, results, lap0, best_lap, files)
+                    except Exception as err:  # ... but never lose the results to a plotting error
+                        plot_error = err
+                        results["plot_error"] = str(err)
+                results["files"] = dict(files)  # every figure written, even before a failure
+                try:
+                    written = rio.write_results(out_dir, results)
+                except OSError as err:  # a full disk, a name taken meanwhile: keep the checkpoint
+                    results["write_error"] = str(err)
+                    written = rio.write_results_elsewhere(out_dir, results)
+                    results["files"]["results"] = None if written is None else str(written)
+                    where = "nowhere" if written is None else str(written)
+                    _say(f"could not write the results ({err}); saved them to {where}", True)
+                else:
+                    results["files"]["results"] = str(written)
+                    (Path(out_dir) / rio.CHECKPOINT).unlink(missing_ok=True)
+                for f in [*files.values(), *([str(written)] if written else [])]:
+                    _say(f"wrote {f}", progress)
+                if plot_error is not None and "write_error" not in results:
+                    raise plot_error
+            if interrupted:
+                raise KeyboardInterrupt
+            return results
 
     def _plots(self, out_dir, results, lap0, lap1, files: dict) -> dict:
         from diffveh.io.output import save_figure

@@ -293,6 +293,12 @@ class FolderClaim:
     def __init__(self, folder: Path, fd: int, created: bool):
         self.folder, self._fd, self._created = folder, fd, created
 
+    def __enter__(self) -> FolderClaim:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
     def release(self) -> None:
         """Unlock and remove the lock file (and the folder, if this claim created it and
         nothing was written into it)."""
