@@ -162,9 +162,7 @@ def test_a_second_run_into_a_claimed_folder_is_refused_at_its_start(tmp_path):
     rio.claim_out(out).release()  # free again
 
 
-def test_a_lap_into_a_folder_another_command_writes_is_refused_before_it_computes(
-    tmp_path, capsys
-):
+def test_a_lap_into_a_folder_another_command_writes_is_refused_before_it_computes(tmp_path, capsys):
     out = tmp_path / "laps"
     claim = output.claim_folder(out, "--out")
     try:
