@@ -53,6 +53,15 @@ def check_new_out(out_dir: str | os.PathLike, flag: str = "--out") -> Path:
     out = Path(out_dir)
     if os.path.lexists(out) and not out.is_dir():
         raise FileExistsError(f"{flag} {out}: exists and is not a folder")
+    _refuse_results(out, flag)
+    output.check_unclaimed(out, flag)
+    output.check_output_folder(out, flag)  # writable: probed by creating a file
+    return out
+
+
+def _refuse_results(out: Path, flag: str) -> None:
+    """``FileExistsError`` if ``out`` has results or a checkpoint (a link of that name, even a
+    dangling one, counts)."""
     for name in (RESULTS, CHECKPOINT):
         if os.path.lexists(out / name):
             link = " (a symbolic link)" if (out / name).is_symlink() else ""
@@ -60,9 +69,6 @@ def check_new_out(out_dir: str | os.PathLike, flag: str = "--out") -> Path:
                 f"{flag} {out}: {out / name}{link} already exists; results are never "
                 "overwritten, choose a new folder (or continue it with --resume)"
             )
-    output.check_unclaimed(out, flag)
-    output.check_output_folder(out, flag)  # writable: probed by creating a file
-    return out
 
 
 def claim_out(out_dir: str | os.PathLike, flag: str = "--out") -> output.FolderClaim:
@@ -78,12 +84,7 @@ def claim_out(out_dir: str | os.PathLike, flag: str = "--out") -> output.FolderC
     out = check_new_out(out_dir, flag)
     claim = output.claim_folder(out, flag)
     try:
-        for name in (RESULTS, CHECKPOINT):  # written by a run that finished meanwhile
-            if os.path.lexists(out / name):
-                raise FileExistsError(
-                    f"{flag} {out}: {out / name} already exists; results are never "
-                    "overwritten, choose a new folder (or continue it with --resume)"
-                )
+        _refuse_results(out, flag)  # written by a run that finished meanwhile
     except BaseException:
         claim.release()
         raise

@@ -76,7 +76,7 @@ def cmd_track_plot(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from diffveh.cli.opt import add_limit_args
+    from diffveh.cli.opt import add_close_arg, add_limit_args
 
     parser = _Parser(
         prog="diffveh", description="Differentiable vehicle-handling lap simulator (JAX)."
@@ -89,11 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("track-plot", help="plot a track, its curvature and reference speed")
     p.add_argument("track", help="shipped track name or CSV path")
-    p.add_argument(
-        "--close",
-        action="store_true",
-        help="close an open track file (ends far apart) with a straight instead of refusing it",
-    )
+    add_close_arg(p)
     p.add_argument("--out", required=True, help="output figure (.png/.pdf/.svg); never overwritten")
     p.add_argument("--ds", type=float, default=1.0, help="[m] resampling spacing")
     p.add_argument("--smoothing-wavelength", type=float, default=15.0, help="[m] smoothing cut-off")
@@ -151,12 +147,10 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from diffveh.cli import interrupt
-
     stdout = sys.stdout
     guard = sys.stdout = _PipeGuard(stdout)
     try:
-        rc = _run(args, interrupt)
+        rc = _run(args)
     finally:
         sys.stdout = stdout
     # the reader of our output went away (``diffveh tracks | head -n 1``): what was to be
@@ -164,7 +158,10 @@ def main(argv=None) -> int:
     return 128 + signal.SIGPIPE if guard.broken and rc == 0 else rc
 
 
-def _run(args, interrupt) -> int:
+def _run(args) -> int:
+    """The command of ``args`` inside the interrupt watchdog; its exit status."""
+    from diffveh.cli import interrupt
+
     with interrupt.watchdog():
         try:
             rc = int(args.func(args) or 0)

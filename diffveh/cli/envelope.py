@@ -35,6 +35,8 @@ def register(subparsers) -> None:
         >>> args.track, args.vehicle, args.aggression, args.func.__name__
         ('Monza', 'default', 1.0, 'run_qss')
     """
+    from diffveh.cli.opt import add_close_arg
+
     p = subparsers.add_parser(
         "envelope",
         help="the car's g-g-v envelope (lateral, drive and braking limits against speed)",
@@ -58,11 +60,7 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
-    p.add_argument(
-        "--close",
-        action="store_true",
-        help="close an open track file (ends far apart) with a straight instead of refusing it",
-    )
+    add_close_arg(p)
     _common(p)
     p.add_argument(
         "--aggression",

@@ -18,15 +18,11 @@ from diffveh.numerics import integrate
 
 def register(sub) -> None:
     """Add the ``lap`` sub-command to an argparse subparsers object."""
-    from diffveh.cli.opt import add_limit_args
+    from diffveh.cli.opt import add_close_arg, add_limit_args
 
     p = sub.add_parser("lap", help="simulate one lap with the driver model")
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
-    p.add_argument(
-        "--close",
-        action="store_true",
-        help="close an open track file (ends far apart) with a straight instead of refusing it",
-    )
+    add_close_arg(p)
     add_car_args(p)
     p.add_argument("--dt", type=float, default=integrate.DEFAULT_DT, help="[s] time step")
     p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
@@ -161,15 +157,16 @@ def cmd_lap(args) -> int:
     drv, on_envelope = load_driver(args, car)
     limits = limits_from_args(args)
     cfg = _lap_config(args)
-    dt_limit = time_step.max_stable_dt(car, args.method)
-    if args.unstable_dt and args.dt > dt_limit:
-        print(
-            f"diffveh: warning: --dt {args.dt:g} is above {args.method}'s stable limit for this "
-            f"car ({dt_limit * 1e3:.2f} ms); the lap is marked invalid",
-            file=sys.stderr,
-        )
-    elif not args.unstable_dt:
-        time_step.check_time_step(car, args.method, args.dt, "--dt")
+    if not args.unstable_dt:  # refused above the limit
+        dt_limit = time_step.check_time_step(car, args.method, args.dt, "--dt")
+    else:
+        dt_limit = time_step.max_stable_dt(car, args.method)
+        if args.dt > dt_limit:
+            print(
+                f"diffveh: warning: --dt {args.dt:g} is above {args.method}'s stable limit for "
+                f"this car ({dt_limit * 1e3:.2f} ms); the lap is marked invalid",
+                file=sys.stderr,
+            )
     track, raw = track_io.load_track(args.track, close=args.close)
     # the step budget at the fixed limits (an envelope profile is faster, hence shorter)
     n_steps = simulate.n_steps_for(track, cfg, None if on_envelope else limits)

@@ -65,14 +65,24 @@ def limits_from_args(args):
     return sp.validate(sp.SpeedProfileParams(**vals), where="command line")
 
 
+def add_close_arg(p: argparse.ArgumentParser) -> None:
+    """``--close``: close an open track file with a straight instead of refusing it (every
+    command that takes ``--track``; :func:`diffveh.io.track_io.read_track_csv`)."""
+    p.add_argument(
+        "--close",
+        action="store_true",
+        help="close an open track file (ends far apart) with a straight instead of refusing it",
+    )
+
+
 def check_limit_flags(vals: dict) -> None:
     """The limit flags given (field name -> value) within their bounds, each refused by the
     flag the user typed (``--v-max 500: expected a value in [2, 120] [m/s]``)."""
     from diffveh.driving import speed_profile as sp
 
     for field, flag, help_text in _LIMIT_FLAGS:
-        if field in vals and not sp.BOUNDS[field][0] <= vals[field] <= sp.BOUNDS[field][1]:
-            lo, hi = sp.BOUNDS[field]
+        lo, hi = sp.BOUNDS[field]
+        if field in vals and not lo <= vals[field] <= hi:
             unit = help_text.split("]")[0] + "]"
             raise ValueError(f"{flag} {vals[field]:g}: expected a value in [{lo:g}, {hi:g}] {unit}")
 
@@ -175,11 +185,7 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
-    p.add_argument(
-        "--close",
-        action="store_true",
-        help="close an open track file (ends far apart) with a straight instead of refusing it",
-    )
+    add_close_arg(p)
     p.add_argument("--vehicle", default="default", help="preset name or vehicle .toml file")
     p.add_argument(
         "--param",
@@ -235,11 +241,7 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("--track", help="shipped track name or CSV path (taken from --resume)")
-    p.add_argument(
-        "--close",
-        action="store_true",
-        help="close an open track file (ends far apart) with a straight instead of refusing it",
-    )
+    add_close_arg(p)
     p.add_argument("--vehicle", default=None, help="preset name or .toml (default: default)")
     p.add_argument(
         "--params",
