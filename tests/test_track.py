@@ -1,6 +1,7 @@
 """Track pipeline: files, geometry, interpolation, coordinates, reference speed profile."""
 
 import math
+import unittest.mock
 
 import jax
 import jax.numpy as jnp
@@ -370,3 +371,21 @@ def test_self_intersecting_track_rejected(tmp_path):
     text = "\n".join(f"{x:.3f},{y:.3f},4,4" for x, y in xy)
     with pytest.raises(track_io.TrackFileError, match="intersects itself"):
         track_io.read_track_csv(_write(tmp_path, text))
+
+
+def test_processing_at_the_brief_compile_level_equals_the_default_level():
+    """Track processing compiles with XLA's backend optimisation level 0
+    (xla.BRIEF_PROGRAM_OPTIONS, half the compilation): the same track as the default level's
+    program to rounding, on a shipped circuit with measured widths."""
+    from diffveh.io import track_io
+
+    raw = track_io.read_track_csv(track_io.resolve_track("windsor_f463"))
+    brief = centreline.process(raw.xy, raw.w_right, raw.w_left, correct_widths=True)
+    default_level = jax.jit(centreline._process.__wrapped__, static_argnames=("m", "oversample"))
+    with unittest.mock.patch.object(centreline, "_process", default_level):
+        full = centreline.process(raw.xy, raw.w_right, raw.w_left, correct_widths=True)
+    for name in ("x", "y", "heading", "curvature", "w_left", "w_right", "s"):
+        a, b = np.asarray(getattr(brief, name)), np.asarray(getattr(full, name))
+        scale = max(float(np.max(np.abs(b))), 1e-300)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * scale, err_msg=name)
+    assert float(brief.length) == pytest.approx(float(full.length), rel=1e-13)

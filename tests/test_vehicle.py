@@ -23,6 +23,13 @@ from diffveh.sim import steady_state
 
 G = suspension.GRAVITY_MPS2
 
+# The model jitted once for the checks below (the config static): called eagerly, each of its
+# several hundred operations is compiled on its own the first time, seconds per test. The
+# eager call is checked against the jitted one in test_jit_and_vmap_over_cars_match_a_loop.
+evaluate = jax.jit(V.evaluate, static_argnames="config")
+derivatives = jax.jit(V.derivatives, static_argnames="config")
+outputs = jax.jit(V.outputs, static_argnames="config")
+
 
 @pytest.fixture(scope="module")
 def car():
@@ -44,7 +51,7 @@ def _simulate(params, state, controls, dt, n_steps):
     nothing); returns the final state and the per-step pitch/roll/yaw/heave."""
 
     def rhs(y, t):
-        return V.derivatives(y, controls, params)
+        return derivatives(y, controls, params)
 
     def observe(y, t):
         return jnp.stack([y.phi, y.theta, y.r, y.z, y.psi, y.y])
@@ -60,7 +67,7 @@ def _simulate(params, state, controls, dt, n_steps):
 @pytest.mark.parametrize("name", ["default", "understeer", "oversteer"])
 def test_static_equilibrium_every_derivative_vanishes(name):
     p = diffveh.get_preset(name)
-    ds, out = V.evaluate(equilibrium.static_state(p, 0.0), V.Controls.straight(), p)
+    ds, out = evaluate(equilibrium.static_state(p, 0.0), V.Controls.straight(), p)
     # Relative to g (accelerations), and to g / L for the angular accelerations: < 1e-9.
     for field in dataclasses.fields(ds):
         value = float(jnp.max(jnp.abs(getattr(ds, field.name))))
@@ -81,7 +88,7 @@ def test_static_equilibrium_with_other_springs_and_roll_centres(car):
         h_rc_front=car.suspension.h_rc_front + 0.05,
     )
     p = balance.with_roll_front_share(p, 0.6)
-    ds = V.derivatives(equilibrium.static_state(p, 0.0), V.Controls.straight(), p)
+    ds = derivatives(equilibrium.static_state(p, 0.0), V.Controls.straight(), p)
     assert _max_abs(ds) < 1e-9 * G
 
 
@@ -93,20 +100,20 @@ def test_straight_running_is_symmetric_and_shifts_cancel_left_to_right(car):
     no_shift = V.replace_fields(
         car, tire=dataclasses.replace(tp, a9=jnp.asarray(0.0), a10=jnp.asarray(0.0))
     )
-    ds, out = V.evaluate(equilibrium.static_state(no_shift, 25.0), V.Controls.straight(), no_shift)
+    ds, out = evaluate(equilibrium.static_state(no_shift, 25.0), V.Controls.straight(), no_shift)
     for name in ("v", "r", "p", "phi", "y"):
         assert abs(float(getattr(ds, name))) < 1e-9, name
     assert float(ds.u) < 0  # drag and rolling resistance decelerate a coasting car
     assert float(out.drag) == pytest.approx(0.5 * 1.2 * 0.63 * 25.0**2, rel=1e-3)
     # Mirror symmetry under steer.
     s25 = equilibrium.static_state(no_shift, 25.0)
-    d_pos = V.derivatives(s25, V.Controls.straight(0.01), no_shift)
-    d_neg = V.derivatives(s25, V.Controls.straight(-0.01), no_shift)
+    d_pos = derivatives(s25, V.Controls.straight(0.01), no_shift)
+    d_neg = derivatives(s25, V.Controls.straight(-0.01), no_shift)
     for name in ("v", "r", "p"):
         assert float(getattr(d_pos, name)) == pytest.approx(-float(getattr(d_neg, name)), rel=1e-12)
     # S1 has lateral shifts: every tyre carries a side force at zero slip (~5 N at 25 m/s,
     # the formula's S_h and S_v) ...
-    ds_s1, out_s1 = V.evaluate(equilibrium.static_state(car, 25.0), V.Controls.straight(), car)
+    ds_s1, out_s1 = evaluate(equilibrium.static_state(car, 25.0), V.Controls.straight(), car)
     fy = np.asarray(out_s1.fy_tire)
     assert np.all(np.abs(fy) > 1.0)
     # ... mirrored on the right: zero net side force, yaw and roll moment.
@@ -133,7 +140,7 @@ def test_positive_steer_turns_left_and_rolls_to_the_outside(car):
     assert float(s.y) > 5.0  # and the car has moved to the left
     # Left turn: centrifugal load to the right; positive ISO roll = right side down.
     assert float(s.phi) > 0.005
-    out = V.outputs(s, controls, car)
+    out = outputs(s, controls, car)
     assert float(out.fz[1]) > float(out.fz[0]) and float(out.fz[3]) > float(out.fz[2])
     assert float(out.ay) > 0  # acceleration towards the centre (left)
     # Negative steer mirrors everything (up to S1's small ply steer).
@@ -155,7 +162,7 @@ def test_nose_dips_under_braking_and_lifts_under_drive(car):
     assert float(s_d.theta) < -0.003
     assert float(s_b.u) < 20.0 - 1.0 and float(s_d.u) > 20.0 + 1.0
     # Longitudinal load transfer: braking loads the front axle.
-    out_b = V.outputs(s_b, brake, car)
+    out_b = outputs(s_b, brake, car)
     w = suspension.static_corner_loads(car.mass, car.a, car.b)
     assert float(out_b.fz[0]) > float(w[0]) + 100.0
 
@@ -307,9 +314,9 @@ def test_jacking_fixed_point_is_converged_after_ten_passes(steady_turns, car):
     _cars, (state, _, steer) = steady_turns
     s = jax.tree_util.tree_map(lambda x: x[0], state)
     controls = V.Controls.straight(steer[0], drive_torque=jnp.array([0, 0, 100.0, 100.0]))
-    out10 = V.outputs(s, controls, car, V.VehicleConfig(n_jacking_iter=10))
-    out40 = V.outputs(s, controls, car, V.VehicleConfig(n_jacking_iter=40))
-    out0 = V.outputs(s, controls, car, V.VehicleConfig(n_jacking_iter=0))
+    out10 = outputs(s, controls, car, V.VehicleConfig(n_jacking_iter=10))
+    out40 = outputs(s, controls, car, V.VehicleConfig(n_jacking_iter=40))
+    out0 = outputs(s, controls, car, V.VehicleConfig(n_jacking_iter=0))
     np.testing.assert_allclose(np.asarray(out10.fz), np.asarray(out40.fz), atol=1e-6)
     np.testing.assert_allclose(np.asarray(out0.f_jack), 0.0, atol=0.0)
     assert float(jnp.max(jnp.abs(out10.fz - out0.fz))) > 10.0  # jacking matters
@@ -416,7 +423,7 @@ def test_check_grads_with_respect_to_parameters(car, cornering_state):
             h_rc_rear=car.suspension.h_rc_rear * h_scale,
         )
         p = balance.with_roll_front_share(p, share)
-        return _flat(V.derivatives(s, c, p))
+        return _flat(derivatives(s, c, p))
 
     args = (1.0, 0.55, 1.0, 1.0)
     check_grads(jax.jit(f), args, order=1, modes=("fwd", "rev"), atol=1e-4, rtol=1e-4)
@@ -428,7 +435,7 @@ def test_check_grads_with_respect_to_state(car, cornering_state):
 
     def f(u, v, r, phi, theta, z, omega, steer):
         state = dataclasses.replace(s, u=u, v=v, r=r, phi=phi, theta=theta, z=z, omega=omega)
-        return _flat(V.derivatives(state, dataclasses.replace(c, steer=steer), car))
+        return _flat(derivatives(state, dataclasses.replace(c, steer=steer), car))
 
     args = (s.u, s.v, s.r, s.phi, s.theta, s.z, s.omega, c.steer)
     check_grads(jax.jit(f), args, order=1, modes=("fwd", "rev"), atol=1e-4, rtol=1e-4)
@@ -437,20 +444,20 @@ def test_check_grads_with_respect_to_state(car, cornering_state):
 @jax.jit
 def _low_speed_gradients(car, s, c):
     def loss_state(state):
-        return jnp.sum(_flat(V.derivatives(state, c, car)) ** 2)
+        return jnp.sum(_flat(derivatives(state, c, car)) ** 2)
 
     def loss_params(mass, share, crr, drag):
         p = V.replace_fields(car, mass=mass, rolling_resistance=crr, drag_area=drag)
-        return jnp.sum(_flat(V.derivatives(s, c, balance.with_roll_front_share(p, share))) ** 2)
+        return jnp.sum(_flat(derivatives(s, c, balance.with_roll_front_share(p, share))) ** 2)
 
-    value = _flat(V.derivatives(s, c, car))
+    value = _flat(derivatives(s, c, car))
     g_state = _flat(jax.grad(loss_state)(s))
     g_params = jnp.stack(
         jax.grad(loss_params, argnums=(0, 1, 2, 3))(
             car.mass, 0.55, car.resistance.rolling_resistance, car.resistance.drag_area
         )
     )
-    jac = jax.jacfwd(lambda u: _flat(V.derivatives(dataclasses.replace(s, u=u), c, car)))(s.u)
+    jac = jax.jacfwd(lambda u: _flat(derivatives(dataclasses.replace(s, u=u), c, car)))(s.u)
     return value, g_state, g_params, jac
 
 
@@ -501,7 +508,7 @@ def test_pedal_controls_drive_the_rear_wheels(car):
     assert float(c.drive_torque[0]) == 0.0 and float(c.drive_torque[2]) > 100.0
     c_b = pedals.controls_from_pedals(car, s, 0.0, -0.5)
     assert float(c_b.brake_torque.sum()) == pytest.approx(0.5 * float(car.brakes.brake_torque_max))
-    ds = V.derivatives(s, c_b, car)
+    ds = derivatives(s, c_b, car)
     # The brake torque first decelerates the wheels (the tyre force follows with the slip).
     # (The brake torque turns against the rotation through a smooth sign of width
     # VehicleConfig.omega_eps_rad_s: at 58 rad/s it carries 99.76 % of the torque.)
@@ -518,11 +525,11 @@ def test_float_type_is_preserved(car):
     p32 = to32(car)
     s32 = to32(equilibrium.static_state(car, 20.0))
     c32 = to32(V.Controls.straight(0.02, drive_torque=jnp.array([0.0, 0.0, 80.0, 80.0])))
-    d32 = V.derivatives(s32, c32, p32)
+    d32 = derivatives(s32, c32, p32)
     assert {x.dtype for x in jax.tree_util.tree_leaves(d32)} == {jnp.dtype(jnp.float32)}
-    d64 = V.derivatives(equilibrium.static_state(car, 20.0), V.Controls.straight(0.02), car)
+    d64 = derivatives(equilibrium.static_state(car, 20.0), V.Controls.straight(0.02), car)
     assert float(d32.r) == pytest.approx(float(d64.r), rel=1e-4)
     weak = dataclasses.replace(car, a=1.1561957064, mass=1093.2952334674046)
-    d_weak = V.derivatives(equilibrium.static_state(weak, 20.0), V.Controls.straight(0.02), weak)
+    d_weak = derivatives(equilibrium.static_state(weak, 20.0), V.Controls.straight(0.02), weak)
     assert {x.dtype for x in jax.tree_util.tree_leaves(d_weak)} == {jnp.dtype(jnp.float64)}
     assert float(d_weak.r) == pytest.approx(float(d64.r), rel=1e-12)

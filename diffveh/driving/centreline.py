@@ -46,6 +46,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffveh.driving.track import Track, TrackConfig, periodic_interp
+from diffveh.numerics import xla
 from diffveh.numerics.safe import safe_atan2
 
 __all__ = [
@@ -308,11 +309,14 @@ def process(
     )
 
 
-@functools.partial(jax.jit, static_argnames=("m", "oversample"))
+@functools.partial(
+    jax.jit, static_argnames=("m", "oversample"), compiler_options=xla.BRIEF_PROGRAM_OPTIONS
+)
 def _process(xy, w_right, w_left, wavelength, correct_widths, *, m, oversample):
     """Jitted core of :func:`process` for ``m`` output samples, filtered on a grid of
     ``m * oversample`` points: compiled once per (point-list bucket, sample bucket), the
-    smoothing wavelength [m] and the width correction (1 or 0) are traced."""
+    smoothing wavelength [m] and the width correction (1 or 0) are traced. Compiled with
+    :data:`diffveh.numerics.xla.BRIEF_PROGRAM_OPTIONS` (it runs once per track)."""
     origin = jnp.mean(xy, axis=0)  # conditioning: process coordinates about the centroid
     pts = xy - origin
     closed = jnp.concatenate([pts, pts[:1]], axis=0)
