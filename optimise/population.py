@@ -29,6 +29,10 @@ what a profile is and does not choose:
 
 The base car is the ``understeer`` preset: every profile completes the thesis course on it (the
 novice spins ``default`` and ``oversteer``, docs/driver.md); an optimisation needs a valid start.
+
+Why this module is longer than 400 lines: the study (:class:`Study`: the batched per-profile
+and robust objectives), its run with checkpoints and its report tables are one unit that
+shares the result layout; the optimiser itself is :mod:`optimise.adam`.
 """
 
 from __future__ import annotations
@@ -46,9 +50,10 @@ from tqdm import tqdm
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.io import presets, track_io
+from diffveh.sim.parameters import current_values
 from optimise.adam import forward_value_and_grad, zero_non_finite
 from optimise.problem import GRAD_CONFIG, LapProblem
-from optimise.space import Space, current_values
+from optimise.space import Space
 
 #: The car's balance levers (docs/physics.md sec. 3b), shared by a setup.
 LEVERS = (

@@ -31,9 +31,8 @@ from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track
 from diffveh.model import envelope, vehicle
-from diffveh.sim import costs, simulate
+from diffveh.sim import costs, parameters, simulate
 from diffveh.sim.batch import slowest_limits
-from optimise import space as sp_space
 from optimise.adam import GRAD_MODES, make_value_and_grad
 from optimise.space import Space
 
@@ -154,7 +153,7 @@ class LapProblem:
     # ------------------------------------------------------------------ pure functions
     def params(self, x, car, driver, limits):
         """(car, driver, limits) with the values ``x`` applied."""
-        return sp_space.apply(self.space.as_dict(x), car, driver, limits)
+        return parameters.apply(self.space.as_dict(x), car, driver, limits)
 
     def lap(self, x, car, driver, limits, track: Track | None = None) -> simulate.LapResult:
         """The lap at parameter values ``x`` (pure; jit/vmap/grad it) on ``track`` (default

@@ -185,7 +185,7 @@ class SetupOptimiser:
 
     def base_values(self, skill: float = 1.0) -> np.ndarray:
         """The base setup's values of the optimised parameters (must lie in the box)."""
-        from optimise.space import current_values
+        from diffveh.sim.parameters import current_values
 
         vals = current_values(self.car, self.driver(skill), self.limits, self.space.names)
         return self.space.check(self.space.vector(vals), flag="initial setup")

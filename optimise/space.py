@@ -4,12 +4,13 @@
 ``x = lo + (hi - lo) sigmoid(z)``, so an optimiser working on ``z`` can never leave the box;
 :meth:`Space.to_unconstrained` is its inverse (values are first clipped a hair inside the box).
 
-The names, bounds and units are :mod:`diffveh.sim.parameters`' (re-exported here).
+The names, bounds and units are :mod:`diffveh.sim.parameters`'.
 
 Example:
     >>> from diffveh.driving import driver
     >>> from diffveh.io import presets
     >>> from diffveh.driving.speed_profile import SpeedProfileParams
+    >>> from diffveh.sim.parameters import apply
     >>> car = presets.get_preset("default")
     >>> space = Space.create(["roll_front_share", "a_lat_max"], car)
     >>> x = space.from_unconstrained(space.to_unconstrained([0.6, 8.0]))
@@ -25,44 +26,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from diffveh.model import vehicle
-from diffveh.sim.parameters import (
-    DRIVER_NAMES,
-    EXTRA_NAMES,
-    LIMIT_BOUNDS,
-    LIMIT_NAMES,
-    MULTIPLIER_PREFIX,
-    NAMES,
-    ROLL_SHARE_BOX,
-    UNITS,
-    all_bounds,
-    apply,
-    bounds,
-    check_names,
-    check_value,
-    current_values,
-    extra_bounds,
-    multiplier_key,
-)
+from diffveh.sim.parameters import all_bounds, check_names, check_value
 
-__all__ = [
-    "DRIVER_NAMES",
-    "EXTRA_NAMES",
-    "LIMIT_BOUNDS",
-    "LIMIT_NAMES",
-    "MULTIPLIER_PREFIX",
-    "NAMES",
-    "ROLL_SHARE_BOX",
-    "UNITS",
-    "Space",
-    "all_bounds",
-    "apply",
-    "bounds",
-    "check_names",
-    "check_value",
-    "current_values",
-    "extra_bounds",
-    "multiplier_key",
-]
+__all__ = ["Space"]
 
 
 import dataclasses
@@ -83,7 +49,8 @@ class Space:
         True
 
     Attributes:
-        names: parameter names (a subset of :data:`NAMES` or :data:`EXTRA_NAMES`).
+        names: parameter names (a subset of :data:`~diffveh.sim.parameters.NAMES` or
+            :data:`~diffveh.sim.parameters.EXTRA_NAMES`).
         lo: lower bounds, one per name.
         hi: upper bounds, one per name.
     """
@@ -96,7 +63,8 @@ class Space:
     def create(
         cls, names: Sequence[str], car: vehicle.VehicleParams | None = None, *, flag: str = ""
     ) -> Space:
-        """The space of ``names`` with the documented :func:`bounds` for ``car``."""
+        """The space of ``names`` with the documented bounds for ``car``
+        (:func:`~diffveh.sim.parameters.bounds`)."""
         names = check_names(names, allow_extra=True, flag=flag)
         b = all_bounds(car)
         return cls(

@@ -180,8 +180,8 @@ def child_grad(args):
     jax, car, drv, limits, _, track_io = _setup("float64")
     import jax.numpy as jnp
 
+    from diffveh.sim.parameters import current_values
     from optimise.problem import LapProblem
-    from optimise.space import current_values
 
     trk, _ = track_io.load_track(args.track)
     names = GRAD_NAMES.split(",")

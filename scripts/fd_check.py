@@ -6,11 +6,11 @@
 
 The lap is the optimiser's (:class:`optimise.problem.LapProblem` with
 :data:`optimise.problem.GRAD_CONFIG`: explicit Euler at 2 ms, smooth gear choice), at the
-base setup (default driver gains and speed-profile limits), in float64. For each parameter of
-:data:`optimise.space.NAMES` it prints the forward-mode derivative (``jax.jvp``, one tangent per
-parameter) of the lap time and of the RMS lateral offset beside the central differences
-``(f(x + h w) - f(x - h w)) / (2 h w)`` with ``w`` the parameter's box width
-(:func:`optimise.space.bounds`) and ``h`` each of ``--steps``, and the relative difference
+base setup (default driver gains and speed-profile limits), in float64. For each parameter
+of :data:`diffveh.sim.parameters.NAMES` it prints the forward-mode derivative (``jax.jvp``,
+one tangent per parameter) of the lap time and of the RMS lateral offset beside the central
+differences ``(f(x + h w) - f(x - h w)) / (2 h w)`` with ``w`` the parameter's box width
+(:func:`diffveh.sim.parameters.bounds`) and ``h`` each of ``--steps``, and the relative difference
 ``|fd - grad| / |grad|`` of each. (The lap's offset statistics weight the finish-crossing step
 by its fraction, so they are continuous in the finish time; with an integer step count the
 RMS offset's differences missed the gradient by 9-15 % for the speed-profile limits.)
@@ -39,7 +39,7 @@ from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.io import params_io, track_io
 from diffveh.io.output import check_output_file, dumps, write_new_json
-from optimise import space as sp_space
+from diffveh.sim import parameters
 from optimise.problem import LapProblem
 
 OUTPUTS = ("lap_time", "rms_offset")
@@ -63,7 +63,7 @@ def check_args(args):
             f"--steps {args.steps}: expected comma-separated steps in "
             f"[{STEP_RANGE[0]:g}, {STEP_RANGE[1]:g}] (relative to the box width)"
         )
-    names = sp_space.check_names(args.names.split(","))
+    names = parameters.check_names(args.names.split(","))
     if args.json is not None:
         check_output_file(args.json, "--json", (".json",))
     return steps, names
@@ -74,7 +74,7 @@ def fd_table(
     vehicle="default",
     skill=1.0,
     steps=(1e-2, 1e-3, 1e-4),
-    names=sp_space.NAMES,
+    names=parameters.NAMES,
     progress=True,
 ):
     """Gradients and central differences of the lap time and RMS offset (module docstring).
@@ -90,8 +90,8 @@ def fd_table(
     limits = sp.SpeedProfileParams()
     names = tuple(names)
     prob = LapProblem.create(trk, car, limits, names)
-    box = sp_space.bounds(car)
-    x0 = np.array([sp_space.current_values(car, driver, limits, names)[n] for n in names])
+    box = parameters.bounds(car)
+    x0 = np.array([parameters.current_values(car, driver, limits, names)[n] for n in names])
 
     def outputs(x):
         res = prob.lap(x, car, driver, limits)
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
     ap.add_argument("--vehicle", default="default")
     ap.add_argument("--skill", type=float, default=1.0)
     ap.add_argument("--steps", default="1e-2,1e-3,1e-4", help="relative to the box width")
-    ap.add_argument("--names", default=",".join(sp_space.NAMES))
+    ap.add_argument("--names", default=",".join(parameters.NAMES))
     ap.add_argument("--json", default=None, help="also write the numbers to this file")
     args = ap.parse_args(argv)
     try:

@@ -44,7 +44,7 @@ from diffveh.io.output import save_figure, write_new_json, write_new_text
 from diffveh.model import balance
 from diffveh.numerics import xla
 from diffveh.sim import batch
-from optimise.space import ROLL_SHARE_BOX
+from diffveh.sim.parameters import ROLL_SHARE_BOX
 
 xla.configure()  # before the first JAX computation
 

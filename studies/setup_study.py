@@ -40,8 +40,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from diffveh.io.output import save_figure, write_new_json
 from diffveh.numerics import xla
 from diffveh.sim import batch, costs
+from diffveh.sim.parameters import NAMES
 from optimise.run import SetupOptimiser
-from optimise.space import NAMES
 
 xla.configure()  # before the first JAX computation
 

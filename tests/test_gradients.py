@@ -27,8 +27,8 @@ import pytest
 
 import diffveh
 from diffveh.driving import speed_profile as sp
+from diffveh.sim.parameters import NAMES, current_values
 from optimise.problem import GRAD_CONFIG, LapProblem
-from optimise.space import NAMES, current_values
 
 #: The stadium's parameters: the optimiser's seven and the human driver's delay and lag.
 HUMAN_NAMES = ("reaction_delay_s", "steer_lag_s")

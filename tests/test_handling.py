@@ -218,6 +218,7 @@ LEVERS = (
 
 
 def test_every_lever_is_a_bounded_differentiable_parameter_of_the_optimiser(car):
+    from diffveh.sim import parameters
     from optimise import space
 
     s = space.Space.create(("roll_front_share", *LEVERS), car)
@@ -225,11 +226,11 @@ def test_every_lever_is_a_bounded_differentiable_parameter_of_the_optimiser(car)
         assert lo < hi, name
     d = diffveh.make_driver(car)
     limits = sp.SpeedProfileParams()
-    values = space.current_values(car, d, limits, s.names)
+    values = parameters.current_values(car, d, limits, s.names)
     assert values["weight_front_share"] == pytest.approx(float(balance.weight_front_share(car)))
 
     def k_us(x):
-        new_car, new_drv, _ = space.apply(dict(zip(s.names, x, strict=True)), car, d, limits)
+        new_car, new_drv, _ = parameters.apply(dict(zip(s.names, x, strict=True)), car, d, limits)
         # the driver's internal model follows the car it drives
         return bicycle.understeer_gradient(new_car), drv.internal_model(
             new_car, new_drv.multipliers

@@ -13,6 +13,7 @@ import pytest
 import diffveh
 from diffveh.driving import speed_profile as sp
 from diffveh.model import balance
+from diffveh.sim import parameters as P
 from optimise import results as rio
 from optimise import space as S
 from optimise.adam import Adam, best_entry, lr_schedule, zero_non_finite
@@ -29,7 +30,7 @@ def car():
 
 # ------------------------------------------------------------------------------ space
 def test_bounds_are_the_documented_ones(car):
-    b = S.bounds(car)
+    b = P.bounds(car)
     lo, hi = b["roll_front_share"]
     a_lo, a_hi = balance.achievable_roll_share_range(car)
     assert lo == max(0.25, a_lo) and hi == min(0.85, a_hi)
@@ -40,7 +41,7 @@ def test_bounds_are_the_documented_ones(car):
 
 
 def test_sigmoid_map_round_trip_and_stays_in_the_box(car):
-    space = S.Space.create(S.NAMES, car)
+    space = S.Space.create(P.NAMES, car)
     x = np.array([0.6, 0.8, 4.0, 4.0, 7.0, 7.0, 3.0])
     np.testing.assert_allclose(space.from_unconstrained(space.to_unconstrained(x)), x, rtol=1e-12)
     for z in (-1e3, -40.0, 0.0, 40.0, 1e3):
@@ -63,23 +64,23 @@ def test_apply_sets_every_parameter(car):
         "a_brake_max": 6.0,
         "a_drive_max": 2.0,
     }
-    c2, d2, l2 = S.apply(vals, car, d, LIMITS)
+    c2, d2, l2 = P.apply(vals, car, d, LIMITS)
     assert float(balance.roll_front_share(c2)) == pytest.approx(0.4)
     assert (d2.xi, d2.omega, d2.kp) == (1.1, 2.5, 6.0)
     assert (l2.a_lat_max, l2.a_brake_max, l2.a_drive_max, l2.v_max) == (8.0, 6.0, 2.0, 30.0)
-    assert S.current_values(c2, d2, l2) == pytest.approx(vals)
+    assert P.current_values(c2, d2, l2) == pytest.approx(vals)
     # the internal model is built from the car driven: a heavier car, the same relative
     # belief (believed / true mass)
-    c3, d3, _ = S.apply({"mass": 1500.0}, car, d, LIMITS)
+    c3, d3, _ = P.apply({"mass": 1500.0}, car, d, LIMITS)
     assert float(drv.internal_model(c3, d3.multipliers).mass) == pytest.approx(1.25 * 1500.0)
     # the delay, the lag and the multipliers are sweep/optimiser leaves too
-    _, d4, _ = S.apply(
+    _, d4, _ = P.apply(
         {"reaction_delay_s": 0.2, "steer_lag_s": 0.1, "multiplier_c_rear": 0.9}, car, d, LIMITS
     )
     assert (d4.reaction_delay_s, d4.steer_lag_s) == (0.2, 0.1)
     assert (d4.multipliers.c_rear, d4.multipliers.mass) == (0.9, 1.25)
     with pytest.raises(ValueError, match="unknown parameter"):
-        S.apply({"nope": 1.0}, car, d, LIMITS)
+        P.apply({"nope": 1.0}, car, d, LIMITS)
 
 
 # ------------------------------------------------------------------------------ Adam (cheap)

@@ -221,7 +221,7 @@ def test_smooth_pedal_split(car):
 def lap_setup():
     from diffveh.driving import speed_profile as sp
     from diffveh.io import params_io
-    from optimise import space
+    from diffveh.sim import parameters as space
     from optimise.problem import LapProblem
 
     trk, _ = diffveh.load_track("windsor_f463")

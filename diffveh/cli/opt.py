@@ -174,7 +174,7 @@ def register(subparsers) -> None:
         >>> register(parser.add_subparsers(dest="command"))
     """
     from diffveh.cli.progress import add_run_size_args
-    from optimise.space import EXTRA_NAMES, NAMES
+    from diffveh.sim.parameters import EXTRA_NAMES, NAMES
 
     p = subparsers.add_parser(
         "sweep",
@@ -482,9 +482,9 @@ MAX_OPT_STEPS = 10_000
 def _resolve_optimise_args(args):
     """(track, vehicle, names, skill, lr, grad_mode, limits, gains, resume data, path)."""
     from diffveh.driving import speed_profile as sp
+    from diffveh.sim.parameters import check_names
     from optimise import results as rio
     from optimise.run import DEFAULT_NAMES
-    from optimise.space import check_names
 
     names = None
     if args.params is not None:
