@@ -180,23 +180,23 @@ plot_lap.lap_figure(res, trk, f"{TRACK}, default car, driver skill 1.0")
 # error (throttle > 0, brake < 0).
 
 # %%
-act = np.asarray(res.active)
-s = np.asarray(res.s)[act]
+act = np.asarray(res.history.active)
+s = np.asarray(res.history.s)[act]
 fig, (ax1, ax2) = subplots(2, 1, figsize=(11, 5.5), sharex=True, constrained_layout=True)
 ax1.plot(np.asarray(trk.s), np.asarray(v_ref) * 3.6, lw=0.8, color="0.6", label="reference")
-ax1.plot(s, np.asarray(res.v_target)[act] * 3.6, lw=0.8, label="driver's target (preview)")
-ax1.plot(s, np.asarray(res.speed)[act] * 3.6, lw=1.0, label="car, u")
+ax1.plot(s, np.asarray(res.history.v_target)[act] * 3.6, lw=0.8, label="driver's target (preview)")
+ax1.plot(s, np.asarray(res.history.speed)[act] * 3.6, lw=1.0, label="car, u")
 ax1.set_ylabel("speed [km/h]")
 ax1.legend(fontsize=8)
 ax1.grid(alpha=0.3)
-ax2.plot(s, np.asarray(res.pedal)[act], lw=0.8)
+ax2.plot(s, np.asarray(res.history.pedal)[act], lw=0.8)
 ax2.set_ylabel("pedal t [-]")
 ax2.set_xlabel("distance s [m]")
 ax2.grid(alpha=0.3)
 display(fig)
-speed_err = np.asarray(res.v_target)[act] - np.asarray(res.speed)[act]
+speed_err = np.asarray(res.history.v_target)[act] - np.asarray(res.history.speed)[act]
 rms_err = float(np.sqrt(np.mean(speed_err**2)))
-pedal = np.asarray(res.pedal)[act]
+pedal = np.asarray(res.history.pedal)[act]
 throttle_pct = 100 * float(np.mean(pedal > 0.05))
 brake_pct = 100 * float(np.mean(pedal < -0.05))
 print(f"speed error v_target - u: mean {speed_err.mean():.3f} m/s, RMS {rms_err:.3f} m/s")
@@ -209,8 +209,10 @@ print(f"records with brake > 5 %: {brake_pct:.1f} %")
 # Rendered from the results above.
 
 # %%
-t_lap = float(res.lap_time)
-clean = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+t_lap = float(res.summary.lap_time)
+clean = (
+    bool(res.summary.completed) and not bool(res.summary.off_track) and not bool(res.summary.spun)
+)
 a_y_max = summary["max_lateral_acceleration_mps2"]
 u_max = summary["max_tyre_utilisation"]
 mean_err = float(speed_err.mean())
@@ -227,8 +229,8 @@ lines = [
     + (
         "clean: completed, never off track, no spin."
         if clean
-        else f"not clean (completed {bool(res.completed)}, off track {bool(res.off_track)}, "
-        f"spun {bool(res.spun)})."
+        else f"not clean (completed {bool(res.summary.completed)}, "
+        f"off track {bool(res.summary.off_track)}, spun {bool(res.summary.spun)})."
     ),
     "* The driver's target is the minimum of the reference over its preview, so it brakes "
     "before the profile does (the target curve lies below the reference ahead of every corner), "

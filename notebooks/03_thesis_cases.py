@@ -148,9 +148,9 @@ print(f"{len(stems)} figures drawn, {len(SHOWN)} shown")
 WHEELS = ["FL", "FR", "RL", "RR"]
 hot_stats = {}  # (setup, multiplier) -> (share above 0.95 [%], wheel, on throttle [%] or None)
 for (setup, mult), r in results.items():
-    act = np.asarray(r.active)
-    util = np.asarray(r.utilisation)[act]
-    pedal = np.asarray(r.pedal)[act]
+    act = np.asarray(r.history.active)
+    util = np.asarray(r.history.utilisation)[act]
+    pedal = np.asarray(r.history.pedal)[act]
     hot = util.max(axis=1) > 0.95
     counts = np.bincount(util.argmax(axis=1)[hot], minlength=4)
     hot_stats[(setup, mult)] = (
@@ -201,7 +201,7 @@ for case, members in experiments.CASES.items():
                 "RMS d offset [m]": round(float(np.sqrt(np.mean(d_off**2))), 4),
                 "max |d steer| [deg]": round(float(np.max(np.abs(d_steer))), 3),
                 "RMS d steer [deg]": round(float(np.sqrt(np.mean(d_steer**2))), 3),
-                "d lap time [s]": round(float(b.lap_time - a.lap_time), 4),
+                "d lap time [s]": round(float(b.summary.lap_time - a.summary.lap_time), 4),
             }
         )
 diffs = rows
@@ -226,11 +226,12 @@ rows = []
 for law, res_law in (("thesis", results), ("heilmeier", heil)):
     for setup in experiments.SETUPS:
         laps = [res_law[(setup, m)] for m in experiments.MULTIPLIERS]
-        lt = [float(r.lap_time) for r in laps]
-        rms = [float(r.rms_offset) for r in laps]
-        peak = [float(r.max_abs_offset) for r in laps]
+        lt = [float(r.summary.lap_time) for r in laps]
+        rms = [float(r.summary.rms_offset) for r in laps]
+        peak = [float(r.summary.max_abs_offset) for r in laps]
         on_track = all(
-            bool(r.completed) and not bool(r.off_track) and not bool(r.spun) for r in laps
+            bool(r.summary.completed) and not bool(r.summary.off_track) and not bool(r.summary.spun)
+            for r in laps
         )
         spread[(law, setup)] = (lt, rms, peak, on_track)
         rows.append(
@@ -254,7 +255,7 @@ display(Markdown(markdown_table(rows)))
 # %%
 US, OS = experiments.SETUPS
 M0, M1 = experiments.MULTIPLIERS[0], experiments.MULTIPLIERS[-1]
-lap_t = {key: float(r.lap_time) for key, r in results.items()}
+lap_t = {key: float(r.summary.lap_time) for key, r in results.items()}
 d_setup_ms = [
     1e3 * abs(lap_t[(US, m)] - lap_t[(OS, m)]) for m in experiments.MULTIPLIERS
 ]  # setup effect at each multiplier

@@ -104,7 +104,7 @@ def lap_costs(p):
     d = driver.make_driver(c, xi=p[1], omega=p[2], kp=p[3])
     lim = sp.SpeedProfileParams(a_lat_max=p[4])
     res = lap(c, d, lim)
-    return jnp.stack([costs.objective(res, costs.CostWeights()), res.lap_time])
+    return jnp.stack([costs.objective(res, costs.CostWeights()), res.summary.lap_time])
 
 
 forward = jax.jit(lap_costs)

@@ -76,7 +76,7 @@ DEFAULT_WEIGHTS = costs.CostWeights()
 def summary_of(res: simulate.LapResult, weights: costs.CostWeights) -> tuple:
     """(cost, summary dict) of a lap: the objective, its terms and the lap's scalar figures."""
     terms = costs.lap_costs(res)
-    out = {f: getattr(res, f) for f in SUMMARY_FIELDS}
+    out = {f: getattr(res.summary, f) for f in SUMMARY_FIELDS}
     out.update({f"cost_{k}": jnp.asarray(v) for k, v in terms.items()})
     cost = costs.objective(res, weights)
     out["cost"] = cost

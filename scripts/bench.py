@@ -108,7 +108,7 @@ def child_lap(args):
     trk, _ = track_io.load_track(args.track)
     cfg = simulate.SimConfig(**LAP_CONFIG)
     n, t_compile, t_run, res = _single_lap(jax, simulate, car, drv, trk, limits, cfg)
-    steps = float(res.lap_time) / cfg.dt
+    steps = float(res.summary.lap_time) / cfg.dt
     # XLA's cost analysis of one step (the whole lap's loop counts its body once)
     v_ref = simulate.reference_speed(trk, limits, drv.aggression)
     model = simulate.drv.internal_model(car, drv.multipliers)
@@ -128,9 +128,9 @@ def child_lap(args):
         "compile_s": round(t_compile, 2),
         "run_s": round(t_run, 4),
         "us_per_step": round(t_run / steps * 1e6, 3),
-        "lap_time_s": round(float(res.lap_time), 4),
-        "rms_offset_m": round(float(res.rms_offset), 6),
-        "completed": bool(res.completed),
+        "lap_time_s": round(float(res.summary.lap_time), 4),
+        "rms_offset_m": round(float(res.summary.rms_offset), 6),
+        "completed": bool(res.summary.completed),
         "flops_per_step": flops,
         "transcendentals_per_step": trans,
         "gflops_achieved": round(flops * steps / t_run / 1e9, 3),
@@ -168,7 +168,7 @@ def child_batch(args):
                 "s_per_lap": round(t_run / b, 4),
                 "single_lap_s": round(t_single, 4),
                 "batched_over_single": round(t_run / b / t_single, 3),
-                "completed": int(np.sum(np.asarray(res.completed))),
+                "completed": int(np.sum(np.asarray(res.summary.completed))),
                 "peak_rss_mb": round(_rss_mb(), 1),
             }
         )
@@ -223,7 +223,7 @@ def child_baselines(args):
     trk, _ = track_io.load_track(args.track)
     cfg = simulate.SimConfig(**LAP_CONFIG)
     _, _, t_lap, res = _single_lap(jax, simulate, car, drv, trk, limits, cfg)
-    lap_time = float(res.lap_time)
+    lap_time = float(res.summary.lap_time)
     v_ref = simulate.reference_speed(trk, limits, drv.aggression)
     model = simulate.drv.internal_model(car, drv.multipliers)
     c0 = simulate._initial_carry(car, drv, model, trk, v_ref, cfg, 100.0)

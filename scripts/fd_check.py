@@ -95,7 +95,7 @@ def fd_table(
 
     def outputs(x):
         res = prob.lap(x, car, driver, limits)
-        return jnp.stack([res.lap_time, res.rms_offset])
+        return jnp.stack([res.summary.lap_time, res.summary.rms_offset])
 
     f = jax.jit(outputs)
     jvp = jax.jit(lambda x, v: jax.jvp(outputs, (x,), (v,)))

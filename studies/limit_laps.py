@@ -83,18 +83,26 @@ def main(argv=None) -> int:
         for spec, d in zip(args.variant or ["profile=limit"], drivers, strict=True):
             n = simulate.n_steps_for(trk, CONFIG, env, args.aggression)
             res = jax.jit(simulate.lap_function(trk, CONFIG, n))(car, d, env)
-            ok = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
-            lap = float(res.lap_time)
+            ok = (
+                bool(res.summary.completed)
+                and not bool(res.summary.off_track)
+                and not bool(res.summary.spun)
+            )
+            lap = float(res.summary.lap_time)
             gap = 100.0 * (lap / qss - 1.0)
             flags = (
                 ("on track" if ok else "")
-                + (" not completed" if not bool(res.completed) else "")
-                + (f" off track at {float(res.off_track_s):.0f} m" if bool(res.off_track) else "")
-                + (f" spun at {float(res.spin_s):.0f} m" if bool(res.spun) else "")
+                + (" not completed" if not bool(res.summary.completed) else "")
+                + (
+                    f" off track at {float(res.summary.off_track_s):.0f} m"
+                    if bool(res.summary.off_track)
+                    else ""
+                )
+                + (f" spun at {float(res.summary.spin_s):.0f} m" if bool(res.summary.spun) else "")
             )
             print(
                 f"{name:14s} {spec or 'default':28s} {qss:8.2f} {lap:8.2f} {gap:+6.2f}%  "
-                f"{flags.strip()}  max |n| {float(res.max_abs_offset):.2f} m",
+                f"{flags.strip()}  max |n| {float(res.summary.max_abs_offset):.2f} m",
                 flush=True,
             )
             rows.append(
@@ -103,13 +111,13 @@ def main(argv=None) -> int:
                     "variant": spec,
                     "aggression": args.aggression,
                     "qss_lap_time_s": qss,
-                    "lap_time_s": lap if bool(res.completed) else None,
-                    "gap_percent": gap if bool(res.completed) else None,
-                    "completed": bool(res.completed),
-                    "off_track": bool(res.off_track),
-                    "spun": bool(res.spun),
-                    "max_abs_offset_m": finite_or_none(res.max_abs_offset),
-                    "rms_offset_m": finite_or_none(res.rms_offset),
+                    "lap_time_s": lap if bool(res.summary.completed) else None,
+                    "gap_percent": gap if bool(res.summary.completed) else None,
+                    "completed": bool(res.summary.completed),
+                    "off_track": bool(res.summary.off_track),
+                    "spun": bool(res.summary.spun),
+                    "max_abs_offset_m": finite_or_none(res.summary.max_abs_offset),
+                    "rms_offset_m": finite_or_none(res.summary.rms_offset),
                 }
             )
         print(f"  ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)

@@ -98,11 +98,15 @@ def main(argv=None) -> int:
     best_u = None
     rows_u = []
     for i, a in enumerate(uniform):
-        ok = bool(res.completed[i]) and not bool(res.off_track[i]) and not bool(res.spun[i])
-        t = float(res.lap_time[i])
+        ok = (
+            bool(res.summary.completed[i])
+            and not bool(res.summary.off_track[i])
+            and not bool(res.summary.spun[i])
+        )
+        t = float(res.summary.lap_time[i])
         print(
             f"  A = {a:.3f}: lap {t:.3f} s, on track {ok}, "
-            f"max |n| {float(res.max_abs_offset[i]):.2f} m"
+            f"max |n| {float(res.summary.max_abs_offset[i]):.2f} m"
         )
         rows_u.append({"aggression": a, "lap_time_s": t, "on_track": ok})
         if ok and (best_u is None or t < best_u[1]):
@@ -114,7 +118,7 @@ def main(argv=None) -> int:
     # 2. Adam on the bump coefficients, forward-mode gradients
     def objective(c):
         r = lap(car, with_aggression(aggression_of(c, phi)), env)
-        cost = r.lap_time + args.penalty_weight * r.track_limit_penalty
+        cost = r.summary.lap_time + args.penalty_weight * r.summary.track_limit_penalty
         return cost, r
 
     def value_and_grad(c):
@@ -133,8 +137,10 @@ def main(argv=None) -> int:
     for k in range(args.steps):
         t0 = time.perf_counter()
         cost, grad, r = step_fn(c)
-        ok = bool(r.completed) and not bool(r.off_track) and not bool(r.spun)
-        t = float(r.lap_time)
+        ok = (
+            bool(r.summary.completed) and not bool(r.summary.off_track) and not bool(r.summary.spun)
+        )
+        t = float(r.summary.lap_time)
         a_s = aggression_of(c, phi)
         history.append(
             {

@@ -35,7 +35,7 @@ def main() -> None:
         t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, limits)))
         for preset in args.presets.split(","):
             car = presets.get_preset(preset)
-            r = engine.simulate_lap(car, driver.make_driver(car), trk, limits, cfg)
+            r = engine.simulate_lap(car, driver.make_driver(car), trk, limits, cfg).summary
             print(
                 f"{name:14s} {preset:16s} {float(r.lap_time):8.2f}  {bool(r.completed)!s:9s}  "
                 f"{bool(r.off_track)!s:9s}  {bool(r.spun)!s:5s} {float(r.rms_offset):11.4f}  "

@@ -78,12 +78,12 @@ def brute_force(opt: SetupOptimiser, best_by_skill: dict, n_grid: int):
         progress=True,
     )
     obj = np.asarray(costs.objective(res, opt.problem.weights))
-    lap = np.asarray(res.lap_time)
+    lap = np.asarray(res.summary.lap_time)
     valid = (
-        np.asarray(res.completed)
-        & ~np.asarray(res.off_track)
-        & ~np.asarray(res.spun)
-        & ~np.asarray(res.non_finite)
+        np.asarray(res.summary.completed)
+        & ~np.asarray(res.summary.off_track)
+        & ~np.asarray(res.summary.spun)
+        & ~np.asarray(res.summary.non_finite)
     )
     out = {}
     k = 0

@@ -74,21 +74,23 @@ def case_table(results) -> list[dict]:
     acceleration, peak tyre utilisation, completion and off-track flags."""
     rows = []
     for (setup, mult), res in results.items():
-        act = np.asarray(res.active)
+        act = np.asarray(res.history.active)
         rows.append(
             {
                 "setup": setup,
                 "multiplier": mult,
-                "lap_time_s": round(float(res.lap_time), 3),
-                "rms_offset_m": round(float(res.rms_offset), 4),
-                "max_abs_offset_m": round(float(res.max_abs_offset), 4),
+                "lap_time_s": round(float(res.summary.lap_time), 3),
+                "rms_offset_m": round(float(res.summary.rms_offset), 4),
+                "max_abs_offset_m": round(float(res.summary.max_abs_offset), 4),
                 "max_abs_steer_deg": round(
-                    float(np.degrees(np.max(np.abs(np.asarray(res.steer)[act])))), 3
+                    float(np.degrees(np.max(np.abs(np.asarray(res.history.steer)[act])))), 3
                 ),
-                "max_lateral_acceleration_mps2": round(float(res.max_lateral_acceleration), 3),
-                "max_tyre_utilisation": round(float(res.max_utilisation), 4),
-                "completed": bool(res.completed),
-                "off_track": bool(res.off_track),
+                "max_lateral_acceleration_mps2": round(
+                    float(res.summary.max_lateral_acceleration), 3
+                ),
+                "max_tyre_utilisation": round(float(res.summary.max_utilisation), 4),
+                "completed": bool(res.summary.completed),
+                "off_track": bool(res.summary.off_track),
             }
         )
     return rows

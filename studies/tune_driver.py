@@ -92,22 +92,27 @@ def main():
         )(gains)
         t0 = time.time()
         res = run(drivers)
-        jax.block_until_ready(res.lap_time)
+        jax.block_until_ready(res.summary.lap_time)
         print(f"\nsweep {name} ({len(values)} laps batched, {time.time() - t0:.1f} s)")
         print(
             f"{name:>6} {'rms|n| [m]':>10} {'max|n| [m]':>10} {'lap [s]':>8} {'done':>5}"
             f" {'off':>5} {'spun':>5}"
         )
+        m = res.summary
         for i, v in enumerate(values):
             print(
-                f"{v:>6.2f} {float(res.rms_offset[i]):>10.3f} {float(res.max_abs_offset[i]):>10.3f}"
-                f" {float(res.lap_time[i]):>8.2f} {bool(res.completed[i])!s:>5}"
-                f" {bool(res.off_track[i])!s:>5} {bool(res.spun[i])!s:>5}"
+                f"{v:>6.2f} {float(m.rms_offset[i]):>10.3f} {float(m.max_abs_offset[i]):>10.3f}"
+                f" {float(m.lap_time[i]):>8.2f} {bool(m.completed[i])!s:>5}"
+                f" {bool(m.off_track[i])!s:>5} {bool(m.spun[i])!s:>5}"
             )
-        ok = np.asarray(res.completed) & ~np.asarray(res.off_track) & ~np.asarray(res.spun)
-        ax.plot(values, res.rms_offset, "o-", label="RMS |offset|")
-        ax.plot(values, res.max_abs_offset, "s--", label="peak |offset|")
-        ax.plot(np.asarray(values)[~ok], np.asarray(res.max_abs_offset)[~ok], "rx", ms=10)
+        ok = (
+            np.asarray(res.summary.completed)
+            & ~np.asarray(res.summary.off_track)
+            & ~np.asarray(res.summary.spun)
+        )
+        ax.plot(values, res.summary.rms_offset, "o-", label="RMS |offset|")
+        ax.plot(values, res.summary.max_abs_offset, "s--", label="peak |offset|")
+        ax.plot(np.asarray(values)[~ok], np.asarray(res.summary.max_abs_offset)[~ok], "rx", ms=10)
         ax.axvline(base[name], color="0.5", lw=0.8)
         ax.set_xlabel(name)
         ax.set_ylabel("offset [m]")

@@ -35,15 +35,15 @@ def main() -> None:
     print("a_lat_max  max|d util|/step  below 10 m/s  peak util  lap [s]  completed")
     for a in (float(x) for x in args.a_lat_max.split(",")):
         res = engine.simulate_lap(car, drv, track, sp.SpeedProfileParams(a_lat_max=a), cfg)
-        active = np.asarray(res.active)
-        util = np.asarray(res.utilisation)[active]
-        speed = np.asarray(res.speed)[active]
+        active = np.asarray(res.history.active)
+        util = np.asarray(res.history.utilisation)[active]
+        speed = np.asarray(res.history.speed)[active]
         jump = np.max(np.abs(np.diff(util, axis=0)), axis=1)
         slow = speed[1:] < 10.0
         slow_max = float(jump[slow].max()) if slow.any() else float("nan")
         print(
             f"{a:9.2f}  {jump.max():16.4f}  {slow_max:12.4f}  {util.max():9.3f}  "
-            f"{float(res.lap_time):7.2f}  {bool(res.completed)}"
+            f"{float(res.summary.lap_time):7.2f}  {bool(res.summary.completed)}"
         )
 
 

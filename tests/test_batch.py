@@ -90,7 +90,7 @@ def test_grid_points_shape_and_order():
 def test_sweep_rows_follow_the_grid_order(stadium_sweep):
     grid, skills, rows, res = stadium_sweep
     _, vals, skills = batch.grid_points(grid, skills)
-    assert len(rows) == 8 and res.lap_time.shape == (8,)
+    assert len(rows) == 8 and res.summary.lap_time.shape == (8,)
     for i, r in enumerate(rows):
         assert r["index"] == i
         assert r["roll_front_share"] == pytest.approx(vals[i, 0])
@@ -128,11 +128,14 @@ def test_batched_lap_equals_single_lap(stadium_sweep, car, stadium):
         "smooth_max_offset",
     ):
         np.testing.assert_allclose(
-            float(getattr(res, f)[i]), float(getattr(single, f)), rtol=1e-9, err_msg=f
+            float(getattr(res.summary, f)[i]),
+            float(getattr(single.summary, f)),
+            rtol=1e-9,
+            err_msg=f,
         )
-    assert bool(res.completed[i]) == bool(single.completed)
+    assert bool(res.summary.completed[i]) == bool(single.summary.completed)
     # and a different point really is different (the batch is not one lap repeated)
-    assert abs(float(res.lap_time[i]) - float(res.lap_time[0])) > 1e-3
+    assert abs(float(res.summary.lap_time[i]) - float(res.summary.lap_time[0])) > 1e-3
 
 
 def test_sweep_figures(tmp_path):
@@ -181,5 +184,9 @@ def test_sweep_on_the_thesis_course_one_batch(car):
     single = diffveh.simulate_lap(
         c, diffveh.make_driver(c, skill=1.5), trk, sp.SpeedProfileParams(), cfg
     )
-    np.testing.assert_allclose(float(res.lap_time[1]), float(single.lap_time), rtol=1e-9)
-    np.testing.assert_allclose(float(res.rms_offset[1]), float(single.rms_offset), rtol=1e-9)
+    np.testing.assert_allclose(
+        float(res.summary.lap_time[1]), float(single.summary.lap_time), rtol=1e-9
+    )
+    np.testing.assert_allclose(
+        float(res.summary.rms_offset[1]), float(single.summary.rms_offset), rtol=1e-9
+    )

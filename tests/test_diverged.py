@@ -219,7 +219,9 @@ def test_the_frozen_diverged_lap_has_finite_gradients(default_car, stadium):
         c = replace_fields(car, h_cg=x[0])
         d = dataclasses.replace(drv, kp=x[1])
         r = simulate.lap(c, d, stadium, limits, cfg, n)
-        return jnp.stack([r.rms_offset, r.track_limit_penalty, r.distance]), r.diverged
+        return jnp.stack(
+            [r.summary.rms_offset, r.summary.track_limit_penalty, r.summary.distance]
+        ), r.summary.diverged
 
     x = jnp.stack([jnp.asarray(car.h_cg), jnp.asarray(drv.kp)])
     jac, diverged = jax.jit(jax.jacfwd(cost, has_aux=True))(x)

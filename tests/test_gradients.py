@@ -42,7 +42,14 @@ def cost_vector(problem, x, car, driver, limits, track=None):
     """(4,) the cost terms at x (the track may be swapped for another of the same size)."""
     p = problem if track is None else dataclasses.replace(problem, track=track)
     r = p.lap(x, car, driver, limits)
-    return jnp.stack([r.lap_time, r.rms_offset, r.smooth_max_offset, r.track_limit_penalty])
+    return jnp.stack(
+        [
+            r.summary.lap_time,
+            r.summary.rms_offset,
+            r.summary.smooth_max_offset,
+            r.summary.track_limit_penalty,
+        ]
+    )
 
 
 class Setup:

@@ -192,14 +192,21 @@ def test_mirrored_track_gives_a_mirrored_lap(car):
     d = diffveh.make_driver(car)
     a = diffveh.simulate_lap(car, d, ccw, limits, cfg)
     b = diffveh.simulate_lap(car, d, cw, limits, cfg)
-    assert bool(a.completed) and bool(b.completed)
+    assert bool(a.summary.completed) and bool(b.summary.completed)
     # Exact mirror symmetry (mirrored tyres, mirrored track): equal to rounding error. Tyre
     # shifts (S_h, S_v) of one sign on all four tyres would break it.
-    assert float(b.lap_time) == pytest.approx(float(a.lap_time), abs=1e-9)
-    assert float(b.rms_offset) == pytest.approx(float(a.rms_offset), rel=1e-9)
-    k = min(int(np.sum(np.asarray(a.active))), int(np.sum(np.asarray(b.active)))) - 1
-    np.testing.assert_allclose(np.asarray(b.offset)[:k], -np.asarray(a.offset)[:k], atol=1e-9)
-    np.testing.assert_allclose(np.asarray(b.yaw_rate)[:k], -np.asarray(a.yaw_rate)[:k], atol=1e-9)
+    assert float(b.summary.lap_time) == pytest.approx(float(a.summary.lap_time), abs=1e-9)
+    assert float(b.summary.rms_offset) == pytest.approx(float(a.summary.rms_offset), rel=1e-9)
+    k = (
+        min(int(np.sum(np.asarray(a.history.active))), int(np.sum(np.asarray(b.history.active))))
+        - 1
+    )
+    np.testing.assert_allclose(
+        np.asarray(b.history.offset)[:k], -np.asarray(a.history.offset)[:k], atol=1e-9
+    )
+    np.testing.assert_allclose(
+        np.asarray(b.history.yaw_rate)[:k], -np.asarray(a.history.yaw_rate)[:k], atol=1e-9
+    )
 
 
 # --------------------------------------------------------------------------------------------

@@ -38,8 +38,8 @@ def test_zero_delay_reproduces_the_laps_before_the_human_driver(car):
     # same lap within 1 ms, tests/test_lap_regression.py, but not to 1e-9 s)
     cfg = diffveh.SimConfig(dt=2e-3, method="euler", jacking_passes=None)
     res = diffveh.simulate_lap(car, diffveh.make_driver(car, profile="machine"), trk, None, cfg)
-    assert float(res.lap_time) == pytest.approx(LAP_TIME_BEFORE_S, abs=1e-9)
-    assert float(res.rms_offset) == pytest.approx(RMS_OFFSET_BEFORE_M, rel=1e-9)
+    assert float(res.summary.lap_time) == pytest.approx(LAP_TIME_BEFORE_S, abs=1e-9)
+    assert float(res.summary.rms_offset) == pytest.approx(RMS_OFFSET_BEFORE_M, rel=1e-9)
 
 
 @pytest.mark.slow
@@ -65,10 +65,18 @@ def test_a_quarter_second_delay_worsens_tracking_on_the_thesis_course(car):
     stacked = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *drivers)
     lap = jax.jit(jax.vmap(lambda d: diffveh.lap_function(trk, cfg, n)(car, d, limits)))
     res = lap(stacked)
-    ok = np.asarray(res.completed) & ~np.asarray(res.off_track) & ~np.asarray(res.spun)
-    rms, peak = np.asarray(res.rms_offset), np.asarray(res.max_abs_offset)
+    ok = (
+        np.asarray(res.summary.completed)
+        & ~np.asarray(res.summary.off_track)
+        & ~np.asarray(res.summary.spun)
+    )
+    rms, peak = np.asarray(res.summary.rms_offset), np.asarray(res.summary.max_abs_offset)
     # the machine's loop with a 0.25 s delay: spins (the flag, not merely "some failure")
-    assert ok[0] and bool(np.asarray(res.spun)[1]) and not bool(np.asarray(res.completed)[1])
+    assert (
+        ok[0]
+        and bool(np.asarray(res.summary.spun)[1])
+        and not bool(np.asarray(res.summary.completed)[1])
+    )
     assert ok[3] and rms[3] > 3.0 * rms[0] and peak[3] > 3.0 * peak[0]
     assert peak[3] > peak[2]  # same gains: the delay's worst moment is worse
 

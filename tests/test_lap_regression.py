@@ -45,7 +45,8 @@ for name in ("windsor_f463", "Monza"):
             r = jax.jit(lambda c, d, t, l: simulate.lap(c, d, t, l, cfg, n))(car, drv, trk, lim)
         else:  # the lap engine (the library's and the command line's lap)
             r = diffveh.simulate_lap(car, drv, trk, lim, cfg)
-        out[f"{name}/{key}"] = [float(r.lap_time), float(r.rms_offset), bool(r.completed)]
+        m = r.summary
+        out[f"{name}/{key}"] = [float(m.lap_time), float(m.rms_offset), bool(m.completed)]
 print(json.dumps(out))
 """
 

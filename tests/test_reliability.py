@@ -115,7 +115,9 @@ def test_chunked_lap_is_the_lap_of_simulate_lap_and_stops_when_interrupted(ring)
     lap = engine.ChunkedLap(car, d, ring, limits, cfg, n, records_per_chunk=37)
     run = lap.run(car, d, ring, limits)
     assert not run.interrupted and run.n_chunks < lap.n_chunks  # stopped at the finish
-    np.testing.assert_allclose(float(run.result.lap_time), float(full.lap_time), atol=1e-9)
+    np.testing.assert_allclose(
+        float(run.result.summary.lap_time), float(full.summary.lap_time), atol=1e-9
+    )
     for name in ("s", "offset", "speed", "yaw_rate", "fz", "active"):
         np.testing.assert_allclose(
             np.asarray(getattr(run.result.history, name), float),
@@ -137,10 +139,10 @@ def test_chunked_lap_is_the_lap_of_simulate_lap_and_stops_when_interrupted(ring)
     assert part.steps_run == 2 * 37 * cfg.record_every
     active = np.asarray(part.result.history.active)
     assert active[: 2 * 37].all() and not active[2 * 37 :].any()
-    assert not bool(part.result.completed) and not bool(part.result.valid)
+    assert not bool(part.result.summary.completed) and not bool(part.result.summary.valid)
     # the partial summary covers the distance driven so far
     np.testing.assert_allclose(
-        float(part.result.distance), float(np.asarray(full.history.s)[2 * 37]), rtol=0.02
+        float(part.result.summary.distance), float(np.asarray(full.history.s)[2 * 37]), rtol=0.02
     )
 
 

@@ -54,12 +54,16 @@ def stadium_lap(car, stadium):
 
 def test_lap_on_stadium_completes_with_small_offsets(stadium_lap, stadium):
     res, _ = stadium_lap
-    assert bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
-    assert not bool(res.non_finite)
-    assert float(res.max_abs_offset) < 0.5
-    active = np.asarray(res.active)
-    s = np.asarray(res.s)[active] % float(stadium.length)
-    n = np.asarray(res.offset)[active]
+    assert (
+        bool(res.summary.completed)
+        and not bool(res.summary.off_track)
+        and not bool(res.summary.spun)
+    )
+    assert not bool(res.summary.non_finite)
+    assert float(res.summary.max_abs_offset) < 0.5
+    active = np.asarray(res.history.active)
+    s = np.asarray(res.history.s)[active] % float(stadium.length)
+    n = np.asarray(res.history.offset)[active]
     # on the straights (well after the corner exits) the car holds the line closely
     on_straight = (s > 150) & (s < 280)
     assert np.max(np.abs(n[on_straight])) < 0.1
@@ -71,21 +75,23 @@ def test_lap_on_stadium_completes_with_small_offsets(stadium_lap, stadium):
 def test_lap_time_not_below_reference_profile(stadium_lap, stadium):
     res, limits = stadium_lap
     t_profile = float(sp.profile_lap_time(stadium, sp.speed_profile(stadium, limits)))
-    assert float(res.lap_time) >= t_profile
-    assert float(res.lap_time) < 1.2 * t_profile
+    assert float(res.summary.lap_time) >= t_profile
+    assert float(res.summary.lap_time) < 1.2 * t_profile
 
 
 def test_lap_time_is_the_interpolated_finish_crossing(stadium_lap, stadium):
     res, _ = stadium_lap
-    act = np.asarray(res.active)
-    t_last = float(np.asarray(res.t)[act][-1])
-    s_last = float(np.asarray(res.s)[act][-1])
-    u_last = float(np.asarray(res.speed)[act][-1])
+    act = np.asarray(res.history.active)
+    t_last = float(np.asarray(res.history.t)[act][-1])
+    s_last = float(np.asarray(res.history.s)[act][-1])
+    u_last = float(np.asarray(res.history.speed)[act][-1])
     length = float(stadium.length)
-    assert s_last < length <= float(res.distance)
+    assert s_last < length <= float(res.summary.distance)
     # the crossing lies within the last recorded chunk, where the car covers L - s at ~u
-    assert t_last < float(res.lap_time) <= t_last + FAST.record_every * FAST.dt + 1e-12
-    assert float(res.lap_time) == pytest.approx(t_last + (length - s_last) / u_last, abs=1e-3)
+    assert t_last < float(res.summary.lap_time) <= t_last + FAST.record_every * FAST.dt + 1e-12
+    assert float(res.summary.lap_time) == pytest.approx(
+        t_last + (length - s_last) / u_last, abs=1e-3
+    )
 
 
 def test_constant_radius_arc_tracked(car):
@@ -93,19 +99,19 @@ def test_constant_radius_arc_tracked(car):
     ring = _ring(RING_RADIUS_M)
     limits = sp.SpeedProfileParams(a_lat_max=4.0)
     res = diffveh.simulate_lap(car, diffveh.make_driver(car), ring, limits, FAST)
-    assert bool(res.completed)
-    act = np.asarray(res.active)
-    t = np.asarray(res.t)[act]
-    n = np.asarray(res.offset)[act]
+    assert bool(res.summary.completed)
+    act = np.asarray(res.history.active)
+    t = np.asarray(res.history.t)[act]
+    n = np.asarray(res.history.offset)[act]
     settled = t > 5.0
     assert np.max(np.abs(n[settled])) < 0.15
-    ay = np.asarray(res.lateral_acceleration)[act][settled]
-    u = np.asarray(res.speed)[act][settled]
+    ay = np.asarray(res.history.lateral_acceleration)[act][settled]
+    u = np.asarray(res.history.speed)[act][settled]
     # steady cornering: a_y = u^2 / R (R = 155 m plus the small offset)
     np.testing.assert_allclose(ay, u**2 / (RING_RADIUS_M + n[settled]), rtol=0.01)
     assert 3.5 < float(np.mean(ay)) < 4.5  # at the asked lateral acceleration
     # the tanh speed law holds the target to within ~1 m/s (its steady-state error)
-    v_t = np.asarray(res.v_target)[act][settled]
+    v_t = np.asarray(res.history.v_target)[act][settled]
     assert np.all(np.abs(u - v_t) < 1.0)
 
 
@@ -113,10 +119,10 @@ def test_car_forced_off_track_is_flagged_and_finite(car):
     narrow = _ring(RING_RADIUS_M, width=0.3)
     blind = diffveh.make_driver(car, kp=0.0, omega=0.1, xi=0.2, skill=3.0)
     res = diffveh.simulate_lap(car, blind, narrow, sp.SpeedProfileParams(a_lat_max=6.0), FAST)
-    assert bool(res.off_track)
-    assert 0.0 <= float(res.off_track_s) < float(narrow.length)
-    assert float(res.max_excess_offset) > 0
-    assert np.all(np.isfinite(np.asarray(res.offset)))
+    assert bool(res.summary.off_track)
+    assert 0.0 <= float(res.summary.off_track_s) < float(narrow.length)
+    assert float(res.summary.max_excess_offset) > 0
+    assert np.all(np.isfinite(np.asarray(res.history.offset)))
 
 
 def test_car_driven_into_a_spin_is_flagged_and_finite(car):
@@ -136,31 +142,35 @@ def test_car_driven_into_a_spin_is_flagged_and_finite(car):
         c = replace_fields(car, brake_bias_front=jnp.asarray(bias, dtype=float))
         laps[bias] = diffveh.simulate_lap(c, diffveh.make_driver(c), wide, limits, FAST)
     res = laps[0.0]
-    assert bool(res.spun) and not bool(res.non_finite)
-    spin_s = float(res.spin_s)
+    assert bool(res.summary.spun) and not bool(res.summary.non_finite)
+    spin_s = float(res.summary.spin_s)
     # in the braking zone before the corner or the corner itself, within the lap
     assert corner[0] - 100.0 < spin_s < corner[1] < float(wide.length)
-    act = np.asarray(res.active)
-    he = np.asarray(res.heading_error)[act]
-    u = np.asarray(res.speed)[act]
+    act = np.asarray(res.history.active)
+    he = np.asarray(res.history.heading_error)[act]
+    u = np.asarray(res.history.speed)[act]
     over = (np.abs(he) > metrics.SPIN_HEADING_RAD) | (u < -metrics.SPIN_BACKWARD_MPS)
     assert over.any()
     first = int(np.argmax(over))
     # the flag's distance is where the recorded heading error first passes the threshold or
     # the car first moves backwards (records are 10 steps apart: < 0.6 m at 30 m/s)
-    assert float(np.asarray(res.s)[act][first]) == pytest.approx(spin_s, abs=1.0)
+    assert float(np.asarray(res.history.s)[act][first]) == pytest.approx(spin_s, abs=1.0)
     assert (np.abs(he) > metrics.SPIN_HEADING_RAD).any()  # it turns right round too
     # a genuine spin, not a drift far off the line: on track when it happens ...
     assert not bool(np.asarray(res.history.off_track)[act][first])
     # ... and the car turned round: sideslip beyond 90 deg, the body moving backwards
-    beta = np.arctan2(np.asarray(res.lateral_velocity)[act], u)
+    beta = np.arctan2(np.asarray(res.history.lateral_velocity)[act], u)
     assert np.max(np.abs(beta)) > 0.5 * math.pi and np.min(u) < 0.0
     for name in ("offset", "speed", "yaw_rate", "lateral_acceleration", "heading_error"):
-        assert np.all(np.isfinite(np.asarray(getattr(res, name))))
+        assert np.all(np.isfinite(np.asarray(getattr(res.history, name))))
     # the control: the car's own brake bias brakes straight, no spin and no flag
     ok = laps[own]
-    assert bool(ok.completed) and not bool(ok.spun) and np.isnan(float(ok.spin_s))
-    assert np.max(np.abs(np.asarray(ok.heading_error)[np.asarray(ok.active)])) < 0.2
+    assert (
+        bool(ok.summary.completed)
+        and not bool(ok.summary.spun)
+        and np.isnan(float(ok.summary.spin_s))
+    )
+    assert np.max(np.abs(np.asarray(ok.history.heading_error)[np.asarray(ok.history.active)])) < 0.2
 
 
 def test_second_call_with_other_parameters_does_not_recompile(car, stadium):
@@ -208,11 +218,11 @@ def test_thesis_course_completed_and_dt_converged(car):
     r1 = diffveh.simulate_lap(
         car, d, trk, config=diffveh.SimConfig(dt=1e-3, method="euler", record_every=20)
     )
-    assert bool(r2.completed) and not bool(r2.off_track)
-    assert abs(float(r2.lap_time) / float(r1.lap_time) - 1) < 1e-3
-    assert abs(float(r2.max_abs_offset) / float(r1.max_abs_offset) - 1) < 0.05
+    assert bool(r2.summary.completed) and not bool(r2.summary.off_track)
+    assert abs(float(r2.summary.lap_time) / float(r1.summary.lap_time) - 1) < 1e-3
+    assert abs(float(r2.summary.max_abs_offset) / float(r1.summary.max_abs_offset) - 1) < 0.05
     t_profile = float(sp.profile_lap_time(trk, sp.speed_profile(trk, sp.SpeedProfileParams())))
-    assert float(r2.lap_time) >= t_profile
+    assert float(r2.summary.lap_time) >= t_profile
 
 
 @pytest.mark.slow
@@ -222,9 +232,9 @@ def test_vmap_over_driver_skill(car, stadium):
     drivers = jax.vmap(lambda s: diffveh.make_driver(car, skill=s))(skills)
     n = diffveh.n_steps_for(stadium, FAST, limits)
     lap = diffveh.lap_function(stadium, FAST, n)
-    batch = jax.jit(jax.vmap(lambda d: lap(car, d, limits).lap_time))(drivers)
+    batch = jax.jit(jax.vmap(lambda d: lap(car, d, limits).summary.lap_time))(drivers)
     one = diffveh.simulate_lap(car, diffveh.make_driver(car, skill=1.5), stadium, limits, FAST)
-    assert float(batch[1]) == pytest.approx(float(one.lap_time), rel=1e-9)
+    assert float(batch[1]) == pytest.approx(float(one.summary.lap_time), rel=1e-9)
 
 
 @pytest.mark.parametrize("passes, cold", [(2, False)], ids=["2 warm passes (default)"])
@@ -247,8 +257,10 @@ def test_fewer_jacking_passes_give_the_same_lap(car, stadium, passes, cold):
     else:
         cfg = dataclasses.replace(FAST, jacking_passes=passes)
     r = diffveh.simulate_lap(car, d, stadium, limits, cfg)
-    assert float(r.lap_time) == pytest.approx(float(r10.lap_time), abs=1e-3)
-    assert float(r.max_abs_offset) == pytest.approx(float(r10.max_abs_offset), rel=1e-3)
+    assert float(r.summary.lap_time) == pytest.approx(float(r10.summary.lap_time), abs=1e-3)
+    assert float(r.summary.max_abs_offset) == pytest.approx(
+        float(r10.summary.max_abs_offset), rel=1e-3
+    )
     np.testing.assert_allclose(r.history.fz, r10.history.fz, atol=1.0)  # N
     # and the cold single pass does not (the test can fail)
     one = dataclasses.replace(
@@ -269,7 +281,7 @@ def test_pure_lap_with_early_exit_equals_the_engine_lap(car, stadium):
     pure = jax.jit(lambda c, dd, t, lim: simulate.lap(c, dd, t, lim, cfg, n))
     fast = pure(car, d, stadium, limits)
     full = diffveh.simulate_lap(car, d, stadium, limits, FAST)
-    assert bool(fast.completed)
+    assert bool(fast.summary.completed)
     for a, b in zip(jax.tree_util.tree_leaves(fast), jax.tree_util.tree_leaves(full), strict=True):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-12, atol=1e-12)
     # after the finish the records repeat the state of the crossing step, inactive
@@ -279,14 +291,15 @@ def test_pure_lap_with_early_exit_equals_the_engine_lap(car, stadium):
     assert np.all(s[~act] == s[-1]) and s[act][-1] <= s[-1] < float(stadium.length)
 
 
-def test_lap_result_reads_summary_then_history(car, stadium):
+def test_lap_result_has_only_its_two_parts(car, stadium):
+    """A lap's figures are read from its parts (``res.summary.lap_time``,
+    ``res.history.speed``): the old flat names (``res.lap_time``) are gone, and ``off_track``,
+    which both parts have, cannot be read ambiguously."""
     limits = sp.SpeedProfileParams(a_lat_max=6.0, v_max=30.0)
     res = diffveh.simulate_lap(car, diffveh.make_driver(car), stadium, limits, FAST)
-    assert res.lap_time is res.summary.lap_time
-    assert res.speed is res.history.speed
-    assert res.off_track is res.summary.off_track
-    with pytest.raises(AttributeError, match="no field"):
-        _ = res.no_such_field
+    assert float(res.summary.lap_time) > 0 and res.history.speed.ndim == 1
+    for flat in ("lap_time", "speed", "off_track", "no_such_field"):
+        assert not hasattr(res, flat), flat
 
 
 @pytest.mark.parametrize("name", sorted(track_io.shipped_tracks()))
@@ -318,9 +331,13 @@ def test_every_shipped_circuit_completed_and_not_faster_than_profile(name):
         stack(cars), stack(drivers)
     )
     for i, w in enumerate(who):
-        ok = bool(res.completed[i]) and not bool(res.off_track[i]) and not bool(res.spun[i])
+        ok = (
+            bool(res.summary.completed[i])
+            and not bool(res.summary.off_track[i])
+            and not bool(res.summary.spun[i])
+        )
         assert ok, w
-        assert float(res.lap_time[i]) >= t_profile, w
+        assert float(res.summary.lap_time[i]) >= t_profile, w
 
 
 @pytest.mark.slow
@@ -333,5 +350,9 @@ def test_thesis_presets_and_multipliers_stay_on_track(setup):
     cfg = diffveh.SimConfig(dt=2e-3, method="euler", record_every=50)
     for profile in ("thesis-1.0", "thesis-1.25", "thesis-1.5"):
         res = diffveh.simulate_lap(car, diffveh.make_driver(car, profile=profile), trk, config=cfg)
-        ok = bool(res.completed) and not bool(res.off_track) and not bool(res.spun)
+        ok = (
+            bool(res.summary.completed)
+            and not bool(res.summary.off_track)
+            and not bool(res.summary.spun)
+        )
         assert ok, (setup, profile)

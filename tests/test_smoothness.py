@@ -233,7 +233,7 @@ def lap_setup():
 
     def costs(x):
         res = prob.lap(x, car, driver, limits)
-        return jnp.stack([res.lap_time, res.rms_offset])
+        return jnp.stack([res.summary.lap_time, res.summary.rms_offset])
 
     f = jax.jit(costs)
     jvp = jax.jit(lambda x, v: jax.jvp(costs, (x,), (v,))[1])

@@ -42,9 +42,9 @@ def lap_figure(res: LapResult, track: Track, title: str):
     close = np.r_[np.arange(len(x)), 0]
     ax_map.plot((x + wl * nx)[close], (y + wl * ny)[close], color="0.4", lw=0.7)
     ax_map.plot((x - wr * nx)[close], (y - wr * ny)[close], color="0.4", lw=0.7)
-    act = np.asarray(res.active)
-    px, py = np.asarray(res.x)[act], np.asarray(res.y)[act]
-    sc = ax_map.scatter(px, py, c=np.asarray(res.speed)[act] * 3.6, s=3, cmap="viridis")
+    act = np.asarray(res.history.active)
+    px, py = np.asarray(res.history.x)[act], np.asarray(res.history.y)[act]
+    sc = ax_map.scatter(px, py, c=np.asarray(res.history.speed)[act] * 3.6, s=3, cmap="viridis")
     off = np.asarray(res.history.off_track)[act]
     if off.any():
         ax_map.plot(px[off], py[off], "x", color="red", ms=5, label="off track")

@@ -392,7 +392,7 @@ def sweep(
     rows = []
     share = np.asarray(extra["roll_front_share"])
     t_prof = np.asarray(extra["profile_lap_time"])
-    cost = np.asarray(jax.device_get(costs.objective(res.summary)))
+    cost = np.asarray(jax.device_get(costs.objective(res)))
     # an invalid lap's ranking cost is the same for every driver and setup on this track:
     # the budget to cover it at 8 m/s (+ 20 s, n_steps_for without limits), or the laps'
     # own budget where a very slow target makes that longer (a valid lap finishes within it)

@@ -4,7 +4,7 @@
   finished, which has zero gradient: keep the penalty weight high enough to stay on track);
 * ``rms_offset`` [m]: root mean square of the lateral offset over the lap;
 * ``peak_offset`` [m]: the smooth (log-mean-exp) peak of |offset|,
-  :attr:`~diffveh.sim.simulate.LapResult.smooth_max_offset`;
+  :attr:`~diffveh.sim.metrics.Summary.smooth_max_offset`;
 * ``track_limits`` [m^2 s]: the smooth track-limit penalty, the integral of the squared
   softplus excess beyond the track edges (~0 on track, growing smoothly once the mass
   centre crosses an edge).
@@ -17,10 +17,10 @@ laps and drivers").
 
 Example: the objective of a lap's :class:`~diffveh.sim.simulate.LapResult`
 (``objective(simulate_lap(car, driver, track), CostWeights())``) reads only these four
-fields, so any object with them shows the arithmetic:
+fields of its summary, so any object with them shows the arithmetic:
     >>> from types import SimpleNamespace
-    >>> res = SimpleNamespace(lap_time=80.0, rms_offset=0.1, smooth_max_offset=0.3,
-    ...                       track_limit_penalty=0.0)
+    >>> res = SimpleNamespace(summary=SimpleNamespace(
+    ...     lap_time=80.0, rms_offset=0.1, smooth_max_offset=0.3, track_limit_penalty=0.0))
     >>> round(float(objective(res, CostWeights())), 6)  # 80 s + 10 s/m * 0.1 m
     81.0
 """
@@ -85,11 +85,12 @@ class CostWeights:
 
 def lap_costs(res: LapResult) -> dict:
     """The individual cost terms of a lap (see the module docstring)."""
+    s = res.summary
     return {
-        "lap_time": res.lap_time,
-        "rms_offset": res.rms_offset,
-        "peak_offset": res.smooth_max_offset,
-        "track_limits": res.track_limit_penalty,
+        "lap_time": s.lap_time,
+        "rms_offset": s.rms_offset,
+        "peak_offset": s.smooth_max_offset,
+        "track_limits": s.track_limit_penalty,
     }
 
 

@@ -10,7 +10,7 @@ Example:
     >>> h = History(**{f.name: jnp.zeros(3) for f in dataclasses.fields(History)})
     >>> s = Summary(**{f.name: jnp.asarray(1.5) for f in dataclasses.fields(Summary)})
     >>> res = LapResult(history=h, summary=s)
-    >>> float(res.lap_time), res.speed.shape  # the summary's, then the history's fields
+    >>> float(res.summary.lap_time), res.history.speed.shape
     (1.5, (3,))
 """
 
@@ -82,9 +82,8 @@ class History:
 class LapResult:
     """A simulated lap: its :class:`History` and its :class:`~diffveh.sim.metrics.Summary`.
 
-    The summary's fields read directly too (``res.lap_time`` is ``res.summary.lap_time``),
-    then the history's (``res.speed`` is ``res.history.speed``); ``res.off_track`` is the
-    summary's flag, the per-record one is ``res.history.off_track``.
+    Its figures are read from the two parts: ``res.summary.lap_time``, ``res.history.speed``
+    (``res.summary.off_track`` is the lap's flag, ``res.history.off_track`` the per-record one).
 
     Attributes:
         history: the time histories.
@@ -95,14 +94,19 @@ class LapResult:
     summary: Summary
 
     def __getattr__(self, name):
-        # only called for names that are not fields; guard the fields themselves so that a
-        # half-built object (unpickling, tree unflattening) cannot recurse
+        # only called for names that are not fields: the figures are read from the two parts
+        # (the flat names of before the lap engine, ``res.lap_time``, are gone); a name of a
+        # part says where it is. Guard the fields themselves so that a half-built object
+        # (unpickling, tree unflattening) cannot recurse.
         if name.startswith("__") or name in ("history", "summary"):
             raise AttributeError(name)
-        for part in (self.summary, self.history):
-            if name in _FIELDS[type(part)]:
-                return getattr(part, name)
-        raise AttributeError(f"LapResult has no field {name!r}")
+        where = [
+            part
+            for part, cls in (("summary", Summary), ("history", History))
+            if name in _FIELDS[cls]
+        ]
+        hint = f": read {' or '.join(f'.{w}.{name}' for w in where)}" if where else ""
+        raise AttributeError(f"LapResult has no field {name!r}{hint}")
 
 
 _FIELDS = {cls: {f.name for f in dataclasses.fields(cls)} for cls in (History, Summary)}

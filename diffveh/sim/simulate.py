@@ -521,7 +521,7 @@ def lap_function(track: Track, config: SimConfig, n_steps: int):
     """A pure ``f(vehicle_params, driver, limits) -> LapResult`` for one track and config.
 
     Use it to ``jit``, ``vmap`` over any parameter leaf (``jax.vmap(lambda d: f(car, d,
-    limits).lap_time)(drivers)``) or to differentiate; ``n_steps`` must be static (e.g.
+    limits).summary.lap_time)(drivers)``) or to differentiate; ``n_steps`` must be static (e.g.
     :func:`n_steps_for` at the slowest limits of a batch or an optimisation).
 
     Example:
@@ -534,8 +534,9 @@ def lap_function(track: Track, config: SimConfig, n_steps: int):
         >>> car, limits = presets.default_car(), sp.SpeedProfileParams()
         >>> f = lap_function(ring, SimConfig(), n_steps_for(ring, SimConfig(), limits))
         >>> d = driver.make_driver(car)
-        >>> lap_time = jax.jit(lambda kp: f(car, dataclasses.replace(d, kp=kp), limits).lap_time)
-        >>> bool(10.0 < lap_time(d.kp) < 30.0)  # 314 m at about 18 m/s
+        >>> def lap_time(kp):
+        ...     return f(car, dataclasses.replace(d, kp=kp), limits).summary.lap_time
+        >>> bool(10.0 < jax.jit(lap_time)(d.kp) < 30.0)  # 314 m at about 18 m/s
         True
     """
 
