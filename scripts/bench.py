@@ -110,10 +110,8 @@ def child_lap(args):
     n, t_compile, t_run, res = _single_lap(jax, simulate, car, drv, trk, limits, cfg)
     steps = float(res.summary.lap_time) / cfg.dt
     # XLA's cost analysis of one step (the whole lap's loop counts its body once)
-    v_ref = simulate.reference_speed(trk, limits, drv.aggression)
-    model = simulate.drv.internal_model(car, drv.multipliers)
-    carry = simulate._initial_carry(car, drv, model, trk, v_ref, cfg, 100.0)
-    one = jax.jit(lambda c: simulate._live_step(car, drv, model, trk, v_ref, cfg, c)[0])
+    ctx, carry = simulate.start_lap(car, drv, trk, limits, cfg, n)
+    one = jax.jit(lambda c: simulate._live_step(car, drv, ctx, trk, cfg, c)[0])
     cost = one.lower(carry).compile().cost_analysis()
     cost = cost[0] if isinstance(cost, list) else cost
     flops = float(cost.get("flops", float("nan")))
