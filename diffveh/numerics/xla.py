@@ -41,13 +41,11 @@ def configure(environ: MutableMapping[str, str] | None = None) -> str:
 
 #: Compiler options for programs that run once per input and for milliseconds (track
 #: processing, :mod:`diffveh.driving.centreline`): XLA's backend (LLVM) optimisation level 0.
-#: It halves their compilation (float64 track processing 2.0 -> 0.9-1.3 s per size bucket on
-#: the 2-core machine) and leaves their run time at a few milliseconds; the results agree with
-#: the default level's to a few units in the last place (LLVM selects other instructions:
-#: tests/test_track.py checks 1e-12). Not for the lap, the rigs or the envelope: they run for
-#: long enough that the default level's faster code pays for its compilation (a steady-state
-#: circle: compile 14 -> 8.7 s but run 1.6 -> 2.6 s at level 0; the envelope's run 0.08 ->
-#: 0.45 s).
+#: It halves their compilation and leaves their run time at a few milliseconds; the results
+#: agree with the default level's to a few units in the last place (tests/test_track.py
+#: checks 1e-12). Not for the lap, the rigs or the envelope: they run long enough that the
+#: default level's faster code pays for its compilation (docs/performance.md, "Brief programs
+#: at XLA's optimisation level 0", has the measurements).
 BRIEF_PROGRAM_OPTIONS = {"xla_backend_optimization_level": 0}
 
 
