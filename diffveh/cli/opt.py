@@ -272,8 +272,8 @@ def register(subparsers) -> None:
         default=None,
         choices=["reverse", "forward"],
         help="forward (jax.jacfwd, one pass with a tangent per parameter; the default: ~6x a "
-        "lap for 7 parameters) or reverse (jax.value_and_grad, checkpointed; ~20x a lap with "
-        "the speed-profile limits; docs/performance.md)",
+        "lap for 7 parameters) or reverse (jax.value_and_grad, checkpointed; ~5x a lap on the "
+        "fixed-limit profile, more memory; docs/performance.md)",
     )
     p.add_argument("--out", required=True, help="new output folder (refused if it has results)")
     p.add_argument("--resume", metavar="DIR", help="continue the optimisation saved in DIR")

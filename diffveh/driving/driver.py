@@ -102,7 +102,7 @@ import jax.numpy as jnp
 from diffveh.driving.track import Track, interpolate, periodic_interp
 from diffveh.model import bicycle, suspension, tire, wheel
 from diffveh.model.powertrain import smoothstep
-from diffveh.numerics import fastmath
+from diffveh.numerics import fastmath, lowrank
 from diffveh.numerics.fields import param, specs
 from diffveh.numerics.safe import safe_atan2, smooth_clip, smooth_max, smooth_min
 
@@ -1059,12 +1059,23 @@ def slip_control(driver: DriverParams, pedal, rho, driven):
     return pedal * (w * fade_drive + (1.0 - w)), brake_scale
 
 
+def speed_at(v_ref, track: Track, s):
+    """[m/s] the reference speed at arc lengths ``s`` (periodic Catmull-Rom).
+
+    ``v_ref`` is the (M,) profile or a :class:`diffveh.numerics.lowrank.LowRank` of it (the
+    lap's: a read's derivative goes to the profile's few limits, not to its M samples).
+    """
+    if isinstance(v_ref, lowrank.LowRank):
+        return lowrank.read(periodic_interp, v_ref, track.length, s)
+    return periodic_interp(v_ref, track.length, s)
+
+
 def reference_ahead(driver: DriverParams, track: Track, v_ref, s, u):
     """Reference speed [m/s] and acceleration [m/s^2] ``u * speed_lead_s`` ahead of ``s``."""
     s_lead = s + driver.speed_lead_s * smooth_max(u, 0.0, 0.1)
     ds = track.ds
-    v0 = periodic_interp(v_ref, track.length, s_lead)
-    v1 = periodic_interp(v_ref, track.length, s_lead + ds)
+    v0 = speed_at(v_ref, track, s_lead)
+    v1 = speed_at(v_ref, track, s_lead + ds)
     return v0, (v1 * v1 - v0 * v0) / (2.0 * ds)
 
 
@@ -1081,7 +1092,8 @@ def preview(driver: DriverParams, track: Track, v_ref, s, u, sharpness=0.2) -> P
     Args:
         driver: gives the look-ahead distance.
         track: the processed track.
-        v_ref: (M,) [m/s] reference speed at ``track.s``.
+        v_ref: (M,) [m/s] reference speed at ``track.s`` (or its
+            :class:`~diffveh.numerics.lowrank.LowRank`, :func:`speed_at`).
         s: () [m] current arc length.
         u: () [m/s] forward speed.
         sharpness: [m/s] width of the smooth minimum of the previewed speeds
@@ -1094,6 +1106,6 @@ def preview(driver: DriverParams, track: Track, v_ref, s, u, sharpness=0.2) -> P
     dist = preview_distance(driver, u)
     s_pts = s + jnp.asarray(PREVIEW_FRACTIONS) * dist
     kappa = interpolate(track, s_pts).curvature
-    v = periodic_interp(v_ref, track.length, s_pts)
+    v = speed_at(v_ref, track, s_pts)
     v_min = -sharpness * jax.nn.logsumexp(-v / sharpness, b=1.0 / v.shape[0])
     return Preview(kappa_target=jnp.mean(kappa), v_target=v_min, distance=dist)

@@ -38,13 +38,14 @@ import types
 
 import jax
 import jax.numpy as jnp
+from jax.flatten_util import ravel_pytree
 
 from diffveh.driving import driver as drv
 from diffveh.driving import speed_profile as sp
 from diffveh.driving.track import Track, interpolate
 from diffveh.model import envelope, equilibrium, pedals, vehicle
 from diffveh.model.vehicle import LoadGuess
-from diffveh.numerics import integrate, loop
+from diffveh.numerics import integrate, loop, lowrank
 from diffveh.sim import frenet, metrics
 from diffveh.sim.frenet import LapState, initial_state
 from diffveh.sim.lap_controls import controls
@@ -259,6 +260,21 @@ def reference_speed(track: Track, limits, aggression):
     return sp.speed_profile(track, limits)
 
 
+def reference_table(track: Track, limits, v_ref) -> lowrank.LowRank:
+    """The reference speed as every step reads it (:mod:`diffveh.numerics.lowrank`).
+
+    On the fixed-limit profile the table carries its Jacobian to the four limits, so a
+    reverse-mode gradient through the time loop accumulates a (4,) cotangent per step
+    instead of one of every profile sample (docs/performance.md, "Gradients"). The
+    envelope's profile depends on the whole g-g-v table (hundreds of values): it is read
+    as a plain array (``v_ref``).
+    """
+    if isinstance(limits, envelope.Envelope):
+        return lowrank.constant(v_ref)
+    theta, unravel = ravel_pytree(limits)
+    return lowrank.of(lambda th: sp.speed_profile(track, unravel(th)), theta)
+
+
 @jax.jit
 def reference_lap_time(track: Track, limits, aggression):
     """[s] the reference profile's lap time (one small program per track size bucket)."""
@@ -346,7 +362,16 @@ def _live_step(vehicle_params, driver, ctx, track, config: SimConfig, c: LapCarr
     t = c.i.astype(st.s.dtype) * config.dt
     noise = drv.noise_at(ctx.noise, t)
     nxt, out, steer, pedal, pv, memory = step(
-        vehicle_params, driver, ctx.model, track, ctx.v_ref, st, c.memory, c.guess, config, noise
+        vehicle_params,
+        driver,
+        ctx.model,
+        track,
+        ctx.reference,
+        st,
+        c.memory,
+        c.guess,
+        config,
+        noise,
     )
     finite = _all_finite(nxt)
     # a finite step beyond the physical bounds (speed, acceleration, yaw rate, body angles,
@@ -419,12 +444,14 @@ class LapContext:
 
     Attributes:
         v_ref: (N,) [m/s] the reference speed profile at the track's samples.
+        reference: the same profile as the steps read it (:func:`reference_table`).
         model: the driver's internal model of the car (fixed over the lap).
         noise: (K, 2) [-] the driver's unit noise at the knots of
             :func:`diffveh.driving.driver.noise_sequence` over the lap's time budget.
     """
 
     v_ref: jax.Array
+    reference: lowrank.LowRank
     model: drv.InternalModel
     noise: jax.Array
 
@@ -438,7 +465,8 @@ def start_lap(vehicle_params, driver, track, limits, config: SimConfig, n_steps:
     carry0 = _initial_carry(vehicle_params, driver, model, track, v_ref, config, t_budget)
     # the driver's noise over the whole budget (one realisation per seed)
     noise = drv.noise_sequence(driver, drv.noise_knots(t_budget))
-    return LapContext(v_ref=v_ref, model=model, noise=noise), carry0
+    reference = reference_table(track, limits, v_ref)
+    return LapContext(v_ref=v_ref, reference=reference, model=model, noise=noise), carry0
 
 
 def _interval(vehicle_params, driver, track, ctx: LapContext, config: SimConfig, n_steps: int):
