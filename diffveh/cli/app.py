@@ -105,6 +105,7 @@ def _extra_commands():
     """Sub-command modules that register themselves (``register(subparsers)``)."""
     from diffveh.cli import envelope as cli_envelope
     from diffveh.cli import lap as cli_lap
+    from diffveh.cli import line as cli_line
     from diffveh.cli import manoeuvre as cli_manoeuvre
     from diffveh.cli import opt as cli_opt
     from diffveh.cli import steady as cli_steady
@@ -113,6 +114,7 @@ def _extra_commands():
         cli_lap.register,
         cli_steady.register,
         cli_envelope.register,
+        cli_line.register,
         cli_opt.register,
         cli_manoeuvre.register,
     ]

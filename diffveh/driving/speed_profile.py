@@ -149,7 +149,10 @@ def envelope_lateral_limit(track: Track, env, aggression=1.0):
     """(M,) [m/s] the speed at which each point's curvature takes ``aggression`` times the
     car's lateral limit, ``v^2 |kappa| = A a_y,max(v)`` (a few fixed-point passes: the limit
     falls slowly with speed, through drag and the drive force holding the speed)."""
-    kappa_abs = smooth_abs(track.curvature, EPS_KAPPA)
+    return _lateral_limit(smooth_abs(track.curvature, EPS_KAPPA), env, aggression)
+
+
+def _lateral_limit(kappa_abs, env, aggression):
     v = jnp.sqrt(aggression * env.max_lateral[0] / kappa_abs)
     for _ in range(LATERAL_PASSES):
         v = jnp.sqrt(aggression * envelope.max_lateral_at(env, v) / kappa_abs)
@@ -186,42 +189,68 @@ def envelope_profile(track: Track, env, aggression=1.0):
         >>> env = envelope.cached_envelope(default_car())  # doctest: +SKIP
         >>> v = envelope_profile(track, env, 0.9)  # doctest: +SKIP
     """
-    ds = track.ds
-    kappa_abs = smooth_abs(track.curvature, EPS_KAPPA)
+    return path_envelope_profile(track.curvature, track.ds, env, aggression)
+
+
+def path_envelope_profile(curvature, ds, env, aggression=1.0):
+    """:func:`envelope_profile` along any closed path given by its samples.
+
+    Args:
+        curvature: (M,) [1/m] signed curvature at the samples.
+        ds: () or (M,) [m] the length of the path from each sample to the next (a scalar:
+            uniform sampling, as on a :class:`Track`; an array: e.g. a racing line,
+            :mod:`diffveh.driving.racing_line`).
+        env: the car's :class:`~diffveh.model.envelope.Envelope`.
+        aggression: () or (M,) [-] fraction of the envelope used.
+
+    Returns:
+        (M,) [m/s] the QSS speed at the samples (lap time: :func:`path_lap_time`).
+    """
+    kappa_abs = smooth_abs(curvature, EPS_KAPPA)
     agg = jnp.broadcast_to(jnp.asarray(aggression, dtype=kappa_abs.dtype), kappa_abs.shape)
-    v_cap = envelope_lateral_limit(track, env, agg)
+    v_cap = _lateral_limit(kappa_abs, env, agg)
     m = v_cap.shape[0]
     cap2 = jnp.concatenate([v_cap, v_cap])
     kap2 = jnp.concatenate([kappa_abs, kappa_abs])
     agg2 = jnp.concatenate([agg, agg])
     floor = (0.5 * EPS_V) ** 2
+    # per-segment lengths ride along the passes; a uniform spacing stays a constant
+    per_segment = jnp.ndim(ds) > 0
+    ds2 = jnp.concatenate([ds, ds]) if per_segment else None
 
-    def reach(v, a):
-        """Speed after ds at acceleration a (never below a crawl, for the square root)."""
-        return jnp.sqrt(smooth_max(v * v + 2.0 * ds * a, floor, floor))
+    def reach(v, a, d):
+        """Speed after d at acceleration a (never below a crawl, for the square root)."""
+        return jnp.sqrt(smooth_max(v * v + 2.0 * d * a, floor, floor))
 
     def brake_step(v_next, xs):
-        cap, kap_next, a_next = xs
+        cap, kap_next, a_next, d = xs if per_segment else (*xs, ds)
         a = a_next * envelope.brake_at(env, v_next, v_next * v_next * kap_next / a_next)
-        v = smooth_min(cap, reach(v_next, a), EPS_V)
+        v = smooth_min(cap, reach(v_next, a, d), EPS_V)
         return v, v
 
-    # xs[i] = (cap_i, |kappa|_{i+1}, A_{i+1}): the step from i + 1 back to i
-    xs = (cap2, jnp.roll(kap2, -1), jnp.roll(agg2, -1))
+    # xs[i] = (cap_i, |kappa|_{i+1}, A_{i+1}[, ds_i]): the step from i + 1 back to i
+    xs = (cap2, jnp.roll(kap2, -1), jnp.roll(agg2, -1)) + ((ds2,) if per_segment else ())
     _, v_brake = jax.lax.scan(brake_step, cap2[-1], xs, reverse=True)
     vb2 = jnp.concatenate([v_brake[:m], v_brake[:m]])
 
     def drive_step(v_prev, xs):
-        cap, kap_prev, a_prev = xs
+        cap, kap_prev, a_prev, d = xs if per_segment else (*xs, ds)
         a = a_prev * envelope.drive_at(env, v_prev, v_prev * v_prev * kap_prev / a_prev)
-        v = smooth_min(cap, reach(v_prev, a), EPS_V)
+        v = smooth_min(cap, reach(v_prev, a, d), EPS_V)
         return v, v
 
-    xs = (vb2, jnp.roll(kap2, 1), jnp.roll(agg2, 1))
+    # xs[i] = (v_i, |kappa|_{i-1}, A_{i-1}[, ds_{i-1}]): the step from i - 1 to i
+    xs = (vb2, jnp.roll(kap2, 1), jnp.roll(agg2, 1)) + ((jnp.roll(ds2, 1),) if per_segment else ())
     _, v_drive = jax.lax.scan(drive_step, vb2[0], xs)
     return v_drive[m:]
 
 
 def profile_lap_time(track: Track, v):
     """() [s] lap time of a speed profile, ``sum(ds / v)`` over the closed lap."""
-    return jnp.sum(track.ds / v)
+    return path_lap_time(track.ds, v)
+
+
+def path_lap_time(ds, v):
+    """() [s] lap time of a speed profile along a path, ``sum(ds / v)``; ``ds``: () or (M,)
+    [m] the length from each sample to the next (:func:`path_envelope_profile`)."""
+    return jnp.sum(ds / v)

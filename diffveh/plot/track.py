@@ -98,3 +98,48 @@ def track_figure(track: Track, raw: RawTrack, limits: sp.SpeedProfileParams, v=N
     ax_w.legend(loc="upper right", fontsize=8)
     ax_w.grid(alpha=0.3)
     return fig
+
+
+def line_figure(track: Track, line, title: str = ""):
+    """A racing line (:class:`diffveh.driving.racing_line.RacingLine`) on its track: the map
+    with the edges, the centreline and the line coloured by its QSS speed; its offset and the
+    room to each edge; its curvature against the centreline's.
+
+    Returns:
+        The matplotlib figure.
+    """
+    s = np.asarray(track.s)
+    x, y, th = np.asarray(track.x), np.asarray(track.y), np.asarray(track.heading)
+    wl, wr = np.asarray(track.w_left), np.asarray(track.w_right)
+    nx, ny = -np.sin(th), np.cos(th)
+    n = np.asarray(line.offset)
+    fig = figure(figsize=(12, 8), constrained_layout=True)
+    grid = fig.add_gridspec(2, 2, width_ratios=[1.1, 1.0])
+    ax_map = fig.add_subplot(grid[:, 0])
+    ax_n = fig.add_subplot(grid[0, 1])
+    ax_k = fig.add_subplot(grid[1, 1], sharex=ax_n)
+    close = np.r_[np.arange(len(s)), 0]
+    ax_map.plot((x + wl * nx)[close], (y + wl * ny)[close], color="0.3", lw=0.8)
+    ax_map.plot((x - wr * nx)[close], (y - wr * ny)[close], color="0.3", lw=0.8)
+    ax_map.plot(x[close], y[close], color="0.6", lw=0.6, ls="--", label="centreline")
+    speed = np.asarray(line.speed)
+    if np.all(np.isfinite(speed)):
+        sc = ax_map.scatter(np.asarray(line.x), np.asarray(line.y), c=speed * 3.6, s=2)
+        fig.colorbar(sc, ax=ax_map, shrink=0.6, label="QSS speed on the line [km/h]")
+    else:
+        ax_map.plot(np.asarray(line.x), np.asarray(line.y), color="C0", lw=1.0)
+    ax_map.set_aspect("equal")
+    ax_map.set_xlabel("x [m]")
+    ax_map.set_ylabel("y [m]")
+    ax_map.legend(loc="best")
+    ax_map.set_title(title)
+    ax_n.fill_between(s, -wr, wl, color="0.9", label="track")
+    ax_n.plot(s, n, color="C0", label="line offset (left +)")
+    ax_n.set_ylabel("offset [m]")
+    ax_n.legend(loc="best")
+    ax_k.plot(s, np.asarray(track.curvature), color="0.5", lw=0.8, label="centreline")
+    ax_k.plot(s, np.asarray(line.curvature), color="C0", lw=0.8, label="line")
+    ax_k.set_xlabel("distance along the centreline [m]")
+    ax_k.set_ylabel("curvature [1/m]")
+    ax_k.legend(loc="best")
+    return fig
