@@ -170,3 +170,35 @@ def test_line_command_end_to_end(capsys, tmp_path, stadium_csv):
     qss = json.loads(capsys.readouterr().out)
     assert abs(qss["lap_time_s"] - res["lap_time_s"]) < 0.03 * res["lap_time_s"]
     assert qss["lap_time_s"] < res["centreline_lap_time_s"]
+
+
+def test_lap_refuses_a_line_that_leaves_the_track(capsys, monkeypatch, tmp_path, stadium):
+    """A line file 6 m to the left of a track with 4 m of room: refused before the lap."""
+    from diffveh.sim import engine
+
+    def must_not_run(*a, **k):
+        raise AssertionError("the lap ran although the line was refused")
+
+    monkeypatch.setattr(engine, "ChunkedLap", must_not_run)
+    th = np.asarray(stadium.heading)
+    x = np.asarray(stadium.x) - 6.0 * np.sin(th)
+    y = np.asarray(stadium.y) + 6.0 * np.cos(th)
+    w = np.full(stadium.n_points, 4.0)
+    track_csv, line_csv = tmp_path / "track.csv", tmp_path / "outside.csv"
+    rows = np.stack([np.asarray(stadium.x), np.asarray(stadium.y), w, w], axis=1)
+    np.savetxt(track_csv, rows, delimiter=",", header="x_m,y_m,w_tr_right_m,w_tr_left_m")
+    rows = np.stack([x, y, w, w], axis=1)
+    np.savetxt(line_csv, rows, delimiter=",", header="x_m,y_m,w_tr_right_m,w_tr_left_m")
+    assert cli.main(["lap", "--track", str(track_csv), "--line", str(line_csv)]) == 2
+    err = capsys.readouterr().err
+    assert "--line" in err and "beyond an edge" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_lap_on_the_automatic_line(capsys, stadium_csv):
+    """``diffveh lap --line auto``: the car's minimum-time line computed, then driven."""
+    argv = ["lap", "--track", str(stadium_csv), "--line", "auto", "--aggression", "0.9"]
+    assert cli.main([*argv, "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["line"] == "auto" and res["track"].endswith("(mintime line)")
+    assert res["completed"]

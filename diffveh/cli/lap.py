@@ -18,11 +18,13 @@ from diffveh.numerics import integrate
 
 def register(sub) -> None:
     """Add the ``lap`` sub-command to an argparse subparsers object."""
+    from diffveh.cli.line import add_line_arg
     from diffveh.cli.opt import add_close_arg, add_limit_args
 
     p = sub.add_parser("lap", help="simulate one lap with the driver model")
     p.add_argument("--track", required=True, help="shipped track name or CSV path")
     add_close_arg(p)
+    add_line_arg(p)
     add_car_args(p)
     p.add_argument("--dt", type=float, default=integrate.DEFAULT_DT, help="[s] time step")
     p.add_argument("--method", default=integrate.DEFAULT_METHOD, choices=["euler", "heun", "rk4"])
@@ -168,6 +170,10 @@ def cmd_lap(args) -> int:
                 file=sys.stderr,
             )
     track, raw = track_io.load_track(args.track, close=args.close)
+    if args.line:  # the line as the reference path, the track's edges as its limits
+        from diffveh.cli.line import line_track
+
+        track, raw = line_track(args.line, track, raw, car, float(drv.aggression))
     # the step budget at the fixed limits (an envelope profile is faster, hence shorter)
     n_steps = simulate.n_steps_for(track, cfg, None if on_envelope else limits)
     est = chunked.estimate(cfg, n_steps)
@@ -205,6 +211,7 @@ def cmd_lap(args) -> int:
         summary = {
             "status": "interrupted" if run.interrupted else "finished",
             "track": raw.name,
+            **({"line": args.line} if args.line else {}),
             "length_m": round(float(track.length), 2),
             "vehicle": str(args.vehicle),
             **driver_summary(args, drv),

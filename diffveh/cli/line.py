@@ -6,7 +6,9 @@ Registered into the main command line by ``diffveh.cli`` through :func:`register
 
 The line (:mod:`diffveh.driving.racing_line`) is written as a track CSV in the project's
 format (``x_m, y_m, w_tr_right_m, w_tr_left_m``): its points are the centreline of the new
-track and its widths what is left to each edge (measured along the centreline's normal), so
+track and its widths what is left to each edge (measured along the centreline's normal; read
+along the line's normal they are narrower by the cosine of the heading difference, never
+wider), so
 ``diffveh qss --track line.csv`` or ``diffveh lap --track line.csv`` drive it. Bad input,
 including an ``--out`` or ``--plot`` that cannot be written, is a one-line ``ValueError``
 before any computation; outputs go to new files only (a free name beside an existing one).
@@ -156,3 +158,60 @@ def run_line(args) -> int:
             print(f"wrote {result['plot']}")
 
     return _finish(result, args.json, text, write_error)
+
+
+#: [m] how far a point of a ``--line`` file may lie beyond an edge of ``--track`` (the loader's
+#: smoothing moves a line that touches an edge by a few centimetres).
+LINE_EDGE_TOLERANCE_M = 0.1
+
+
+def add_line_arg(p) -> None:
+    """``--line FILE|auto`` (``diffveh lap``)."""
+    p.add_argument(
+        "--line",
+        metavar="FILE|auto",
+        help="drive a racing line instead of the centreline: a track file written by "
+        "diffveh line, or auto (the car's minimum-time line, computed first, ~20 s); the "
+        "track's edges stay the limits (the line's file carries the room to each of them)",
+    )
+
+
+def line_track(spec: str, track, raw, car, aggression: float = 1.0):
+    """(track, raw) of the line ``spec`` (``"auto"`` or a file) on ``track``: the line as the
+    reference path with the room to ``track``'s edges as its widths. A file whose points leave
+    ``track`` by more than :data:`LINE_EDGE_TOLERANCE_M` is refused (``ValueError``)."""
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from diffveh.driving import centreline, racing_line
+    from diffveh.driving.track import interpolate, to_track
+    from diffveh.io import track_io
+
+    if spec == "auto":
+        from diffveh.model import envelope
+
+        print("line: the minimum-time line (~20 s) ...", file=sys.stderr, flush=True)
+        config = racing_line.LineConfig(aggression=aggression)
+        racing_line.bounds(track, config)
+        line = racing_line.optimise_line(track, env=envelope.cached_envelope(car), config=config)
+        n = np.asarray(line.offset, dtype=float)
+        xy = np.stack([np.asarray(line.x), np.asarray(line.y)], axis=1)
+        w_right = np.asarray(track.w_right, dtype=float) + n
+        w_left = np.asarray(track.w_left, dtype=float) - n
+        processed = centreline.process(xy, w_right, w_left, correct_widths=True)
+        return processed, dataclasses.replace(raw, name=f"{raw.name} (mintime line)")
+    processed, line_raw = track_io.load_track(spec)
+    s, n = jax.jit(to_track)(track, jnp.asarray(line_raw.xy[:, 0]), jnp.asarray(line_raw.xy[:, 1]))
+    edges = jax.jit(interpolate)(track, s)
+    beyond = np.maximum(np.asarray(n - edges.w_left), np.asarray(-n - edges.w_right))
+    k = int(np.argmax(beyond))
+    if beyond[k] > LINE_EDGE_TOLERANCE_M:
+        raise ValueError(
+            f"--line {spec}: point {k + 1} lies {beyond[k]:.2f} m beyond an edge of "
+            f"{raw.name} (at s = {float(s[k]):.0f} m); expected a line inside the track "
+            "(diffveh line writes one)"
+        )
+    return processed, dataclasses.replace(line_raw, name=f"{raw.name} (line {line_raw.name})")
