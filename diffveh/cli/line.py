@@ -83,13 +83,21 @@ def register(subparsers) -> None:
     p.set_defaults(func=run_line)
 
 
-def line_csv(line, track) -> str:
-    """The line as a track file: its points and the room left to each edge."""
+def line_points(line, track):
+    """(xy (M, 2), w_right, w_left) [m]: the line's points and the room to each edge of
+    ``track`` (along the centreline's normal)."""
     import numpy as np
 
     x, y, n = (np.asarray(a, dtype=float) for a in (line.x, line.y, line.offset))
     w_right = np.asarray(track.w_right, dtype=float) + n
     w_left = np.asarray(track.w_left, dtype=float) - n
+    return np.stack([x, y], axis=1), w_right, w_left
+
+
+def line_csv(line, track) -> str:
+    """The line as a track file: its points and the room left to each edge."""
+    xy, w_right, w_left = line_points(line, track)
+    x, y = xy[:, 0], xy[:, 1]
     rows = ["# x_m,y_m,w_tr_right_m,w_tr_left_m"]
     rows += [
         f"{a:.6f},{b:.6f},{c:.6f},{d:.6f}" for a, b, c, d in zip(x, y, w_right, w_left, strict=True)
@@ -197,10 +205,7 @@ def line_track(spec: str, track, raw, car, aggression: float = 1.0):
         config = racing_line.LineConfig(aggression=aggression)
         racing_line.bounds(track, config)
         line = racing_line.optimise_line(track, env=envelope.cached_envelope(car), config=config)
-        n = np.asarray(line.offset, dtype=float)
-        xy = np.stack([np.asarray(line.x), np.asarray(line.y)], axis=1)
-        w_right = np.asarray(track.w_right, dtype=float) + n
-        w_left = np.asarray(track.w_left, dtype=float) - n
+        xy, w_right, w_left = line_points(line, track)
         processed = centreline.process(xy, w_right, w_left, correct_widths=True)
         return processed, dataclasses.replace(raw, name=f"{raw.name} (mintime line)")
     processed, line_raw = track_io.load_track(spec)
