@@ -65,6 +65,17 @@ def write_circuit(path, seed: int, width_m: float = 5.0, **kw) -> Path:
     return path
 
 
+def track_spec(spec: str, folder) -> tuple[str, str]:
+    """(path, name) of a study's ``--track``: ``gen:SEED`` writes generated circuit SEED into
+    ``folder``; a shipped name or a CSV path is kept (its name: the file stem).
+    ``ValueError`` for a ``gen:`` without a whole number."""
+    if not spec.startswith("gen:"):
+        return spec, Path(spec).stem
+    if not spec[4:].isdigit():
+        raise ValueError(f"--track {spec}: expected gen:SEED with SEED a whole number >= 0")
+    return str(write_circuit(Path(folder) / f"gen{spec[4:]}.csv", int(spec[4:]))), spec
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, required=True)

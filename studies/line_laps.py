@@ -22,7 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diffveh.io import track_io
-from studies.generated_tracks import write_circuit
+from studies.generated_tracks import track_spec
 
 
 def _cli(*argv: str) -> dict:
@@ -43,15 +43,15 @@ def main(argv=None) -> int:
     tracks = []
     for t in args.track or ["all"]:
         tracks += sorted(track_io.shipped_tracks()) if t == "all" else [t]
+    for t in tracks:  # a malformed gen: refused before any computation
+        if t.startswith("gen:") and not t[4:].isdigit():
+            ap.error(f"--track {t}: expected gen:SEED with SEED a whole number >= 0")
     tmp = Path(tempfile.mkdtemp(prefix="diffveh-lines-"))
     print("| track | centreline QSS [s] | line QSS [s] | gain | closed loop [s] | verdict | gap |")
     print("|---|---|---|---|---|---|---|")
     n_valid, n_within = 0, 0
     for t in tracks:
-        path = (
-            str(write_circuit(tmp / f"gen{t[4:]}.csv", int(t[4:]))) if t.startswith("gen:") else t
-        )
-        name = t if t.startswith("gen:") else Path(t).stem
+        path, name = track_spec(t, tmp)
         out = tmp / f"{name}.csv"
         common = ["--vehicle", args.vehicle, "--aggression", args.aggression]
         line = _cli("line", "--track", path, "--out", str(out), "--margin", args.margin, *common)

@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from diffveh.sim import batch
 from studies.cli_sweep import cli_sweep
-from studies.generated_tracks import write_circuit
+from studies.generated_tracks import track_spec
 
 NOISELESS = ("limit", "machine")
 
@@ -94,10 +94,7 @@ def main(argv=None) -> int:
             data.setdefault(t, {}).update(per)
     tmp = Path(tempfile.mkdtemp(prefix="diffveh-gen-"))
     for t in args.track:
-        path = (
-            str(write_circuit(tmp / f"gen{t[4:]}.csv", int(t[4:]))) if t.startswith("gen:") else t
-        )
-        name = t if t.startswith("gen:") else Path(t).stem
+        path, name = track_spec(t, tmp)
         data[name] = {}
         for p in profiles:
             data[name][p] = run_track(path, p, args.shares, args.seeds, args.law)

@@ -192,19 +192,19 @@ def _offset(track: Track, lo, hi, z):
     return c + r * jnp.tanh(_bspline(z, track.length, track.s))
 
 
-def _cost(track, env, method: str, aggression, lo, hi, z):
-    n = _offset(track, lo, hi, z)
-    _, _, kappa, ds = path_geometry(track, n)
-    if method == "mincurv":
-        return jnp.sum(kappa * kappa * ds)
-    v = sp.path_envelope_profile(kappa, ds, env, aggression)
-    return sp.path_lap_time(ds, v)
-
-
 def _qss(track, env, offset, aggression):
+    """The path at ``offset`` and its QSS lap: (x, y, curvature, ds, speed, lap time)."""
     px, py, kappa, ds = path_geometry(track, offset)
     v = sp.path_envelope_profile(kappa, ds, env, aggression)
     return px, py, kappa, ds, v, sp.path_lap_time(ds, v)
+
+
+def _cost(track, env, method: str, aggression, lo, hi, z):
+    n = _offset(track, lo, hi, z)
+    if method == "mincurv":
+        _, _, kappa, ds = path_geometry(track, n)
+        return jnp.sum(kappa * kappa * ds)
+    return _qss(track, env, n, aggression)[-1]
 
 
 def optimise_line(track: Track, env, config: LineConfig = LineConfig()) -> RacingLine:
